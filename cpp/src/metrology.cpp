@@ -1,0 +1,112 @@
+#include "uavtrack/metrology.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "uavtrack/virtual_camera.hpp"
+
+namespace uavtrack {
+
+Check MetrologyParams::validate() const noexcept {
+  detail::Checker c;
+  c.require(std::isfinite(r_opt_px) && r_opt_px > 0, "r_opt_px", "finite and > 0", r_opt_px)
+      .require(std::isfinite(sigma) && sigma > 0 && sigma <= 1, "sigma", "in (0, 1]", sigma)
+      .require(height_mode == HeightMode::kObservationCircle ||
+                   height_mode == HeightMode::kConstantHeight,
+               "height_mode", "0 (observation circle) or 1 (constant height)",
+               static_cast<double>(static_cast<int>(height_mode)))
+      .require(std::isfinite(height_setpoint_m) && height_setpoint_m > 0, "height_setpoint_m",
+               "finite and > 0", height_setpoint_m)
+      .require(std::isfinite(collinearity_tol) && collinearity_tol >= 0, "collinearity_tol",
+               "finite and >= 0", collinearity_tol);
+  return c.result;
+}
+
+Vec2 feature_centroid(const Points2& v_px) noexcept {
+  return v_px.colwise().mean().transpose();
+}
+
+Scalar observation_radius(const Points2& v_px, const Vec2& centroid_px) noexcept {
+  return (v_px.rowwise() - centroid_px.transpose()).rowwise().norm().maxCoeff();
+}
+
+Vec3 relative_position_virtual(const Camera& camera, const Vec2& centroid_px,
+                               Scalar height_m) noexcept {
+  const Scalar scale = height_m / camera.focal_px;
+  return Vec3(scale * centroid_px.x(), scale * centroid_px.y(), height_m);
+}
+
+Vec2 horizontal_error_inertial(const Vec3& rho_V, Scalar yaw) noexcept {
+  const Scalar c = std::cos(yaw), s = std::sin(yaw);
+  return Vec2(-(c * rho_V.x() - s * rho_V.y()), -(s * rho_V.x() + c * rho_V.y()));
+}
+
+Scalar desired_height(Scalar height_m, Scalar radius_px, const MetrologyParams& params) noexcept {
+  return height_m * radius_px / (params.sigma * params.r_opt_px);
+}
+
+namespace {
+
+// Smaller over larger principal standard deviation of the feature scatter (0 when collinear).
+Scalar spread_ratio(const Points2& v_px, const Vec2& centroid_px) noexcept {
+  Mat2 scatter = Mat2::Zero();
+  for (Eigen::Index k = 0; k < v_px.rows(); ++k) {
+    const Vec2 d = v_px.row(k).transpose() - centroid_px;
+    scatter += d * d.transpose();
+  }
+  const Scalar half_trace = Scalar(0.5) * scatter.trace();
+  const Scalar det = scatter(0, 0) * scatter(1, 1) - scatter(0, 1) * scatter(1, 0);
+  const Scalar disc = std::sqrt(std::max(half_trace * half_trace - det, Scalar(0)));
+  const Scalar lambda_max = half_trace + disc;
+  if (!(lambda_max > 0)) return 0;
+  const Scalar lambda_min = std::max(det / lambda_max, Scalar(0));  // stable small root
+  return std::sqrt(lambda_min / lambda_max);
+}
+
+}  // namespace
+
+Status measure_virtual(const Camera& camera, const MetrologyParams& params, const Points2& v_px,
+                       Scalar height_m, Scalar yaw, Metrology& out) noexcept {
+  out.bad_index = -1;
+  if (!camera.validate().ok() || !params.validate().ok()) return Status::kInvalidArgument;
+  if (v_px.rows() < 3) return Status::kTooFewFeatures;
+  if (!std::isfinite(height_m) || !std::isfinite(yaw)) return Status::kNonFinite;
+  if (!(height_m > 0)) return Status::kInvalidArgument;
+  for (Eigen::Index k = 0; k < v_px.rows(); ++k) {
+    if (!v_px.row(k).allFinite()) {
+      out.bad_index = static_cast<int>(k);
+      return Status::kNonFinite;
+    }
+  }
+  out.virtual_px = v_px;
+  out.centroid_px = feature_centroid(v_px);
+  if (!(spread_ratio(v_px, out.centroid_px) > params.collinearity_tol)) {
+    return Status::kCollinearFeatures;
+  }
+  out.radius_px = observation_radius(v_px, out.centroid_px);
+  out.rho_V = relative_position_virtual(camera, out.centroid_px, height_m);
+  out.desired_height_m = params.height_mode == HeightMode::kObservationCircle
+                             ? desired_height(height_m, out.radius_px, params)
+                             : params.height_setpoint_m;
+  out.height_error_m = height_m - out.desired_height_m;
+  out.delta_xi_I << horizontal_error_inertial(out.rho_V, yaw), -out.height_error_m;
+  return Status::kOk;
+}
+
+Status measure(const Camera& camera, const MetrologyParams& params, const Points2& px,
+               const Vec3& rpy, Scalar height_m, Metrology& out) noexcept {
+  out.bad_index = -1;
+  if (!camera.validate().ok()) return Status::kInvalidArgument;
+  if (px.rows() < 3) return Status::kTooFewFeatures;
+  if (!rpy.allFinite()) return Status::kNonFinite;
+  Points2 v_px;
+  int bad = -1;
+  const Status status = reproject_features(camera, px, rpy.x(), rpy.y(), v_px, &bad);
+  if (status != Status::kOk) {
+    out.bad_index = bad;
+    return status;
+  }
+  return measure_virtual(camera, params, v_px, height_m, rpy.z(), out);
+}
+
+}  // namespace uavtrack

@@ -1,0 +1,73 @@
+"""uavtrack: vision-based control of a rotorcraft UAV tracking an uncooperative ground target.
+
+Implements Zhang, Zhao and Zhou, "Robust Vision-Based Control of a Rotorcraft UAV for
+Uncooperative Target Tracking", Sensors 2020, with the corrections of the project's SPEC.
+The numerics run in the compiled core (``uavtrack._core``); this package re-exports it.
+
+Conventions: NED inertial frame, forward-right-down body frame, the camera frame equal to the
+body frame, ZYX Euler angles ``rpy = (roll, pitch, yaw)`` in rad, SI units, pixels ``(u, n)``.
+"""
+
+from uavtrack._core import (
+    GRAVITY,
+    MAX_FEATURES,
+    Camera,
+    ImageMeasurement,
+    Metrology,
+    MetrologyParams,
+    RankDeficientError,
+    VelocityEstimate,
+    VelocityEstimatorParams,
+    __version__,
+    body_rates_from_euler_rates,
+    estimate_relative_velocity,
+    estimate_relative_velocity_from_image,
+    euler_from_rotation,
+    euler_rate_matrix,
+    euler_rates,
+    interaction_matrix,
+    measure,
+    measure_virtual,
+    observe,
+    pixel_velocity,
+    project,
+    reproject_to_virtual,
+    reprojection_jacobians,
+    rotation_from_euler,
+    tilt_rotation,
+    virtual_feature_velocities,
+    wrap_angle,
+    yaw_rotation,
+)
+
+__all__ = [
+    "GRAVITY",
+    "MAX_FEATURES",
+    "Camera",
+    "ImageMeasurement",
+    "Metrology",
+    "MetrologyParams",
+    "RankDeficientError",
+    "VelocityEstimate",
+    "VelocityEstimatorParams",
+    "__version__",
+    "body_rates_from_euler_rates",
+    "estimate_relative_velocity",
+    "estimate_relative_velocity_from_image",
+    "euler_from_rotation",
+    "euler_rate_matrix",
+    "euler_rates",
+    "interaction_matrix",
+    "measure",
+    "measure_virtual",
+    "observe",
+    "pixel_velocity",
+    "project",
+    "reproject_to_virtual",
+    "reprojection_jacobians",
+    "rotation_from_euler",
+    "tilt_rotation",
+    "virtual_feature_velocities",
+    "wrap_angle",
+    "yaw_rotation",
+]
