@@ -5,6 +5,16 @@ add_library(uavtrack STATIC
   src/virtual_camera.cpp
   src/metrology.cpp
   src/velocity_estimator.cpp
+  src/random.cpp
+  src/quadrotor.cpp
+  src/actuator.cpp
+  src/switching.cpp
+  src/position_loop.cpp
+  src/attitude_loop.cpp
+  src/gain_design.cpp
+  src/controller.cpp
+  src/target.cpp
+  src/simulation.cpp
 )
 add_library(uavtrack::uavtrack ALIAS uavtrack)
 target_include_directories(uavtrack PUBLIC

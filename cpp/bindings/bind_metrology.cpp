@@ -18,12 +18,12 @@ const char* height_mode_name(HeightMode mode) {
 
 // Raises the ValueError for a metrology/estimator status, naming the argument.
 [[noreturn]] void raise_status(Status status, const char* features_name, const Points2& features,
-                               int bad_index, double height, const Vec3& rpy) {
+                               int bad_index, double height, const Vec3& rpy, int min_features = 3) {
   const std::string name(features_name);
   switch (status) {
     case Status::kTooFewFeatures:
-      throw py::value_error(name + " needs at least 3 features (2 for velocity estimation), got " +
-                            std::to_string(features.rows()));
+      throw py::value_error(name + " needs at least " + std::to_string(min_features) +
+                            " features, got " + std::to_string(features.rows()));
     case Status::kCollinearFeatures:
       throw py::value_error(name + " (N = " + std::to_string(features.rows()) +
                             "): the target features are collinear; the observation circle and "
@@ -167,7 +167,7 @@ void bind_metrology(py::module_& m) {
       PyErr_SetObject(rank_error.ptr(), err.ptr());
       throw py::error_already_set();
     }
-    if (status != Status::kOk) raise_status(status, name, features, e.bad_index, height, rpy);
+    if (status != Status::kOk) raise_status(status, name, features, e.bad_index, height, rpy, 2);
     return e;
   };
 

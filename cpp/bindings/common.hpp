@@ -21,6 +21,7 @@ using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 template <typename Row>
 std::string format_row(const Row& row) {
   std::ostringstream out;
+  out.precision(12);
   out << "(";
   for (Eigen::Index i = 0; i < row.size(); ++i) out << (i ? ", " : "") << row(i);
   out << ")";
@@ -29,6 +30,7 @@ std::string format_row(const Row& row) {
 
 inline std::string format_value(double value) {
   std::ostringstream out;
+  out.precision(12);
   out << value;
   return out.str();
 }
@@ -151,5 +153,6 @@ py::array_t<double> vec_to_numpy(const Eigen::Matrix<Scalar, Size, 1>& v) {
 void bind_frames(py::module_& m);
 void bind_camera(py::module_& m);
 void bind_metrology(py::module_& m);
+void bind_simulation(py::module_& m);
 
 }  // namespace uavtrack::bindings

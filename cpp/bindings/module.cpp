@@ -9,4 +9,5 @@ PYBIND11_MODULE(_core, m) {
   uavtrack::bindings::bind_frames(m);
   uavtrack::bindings::bind_camera(m);
   uavtrack::bindings::bind_metrology(m);
+  uavtrack::bindings::bind_simulation(m);
 }

@@ -15,6 +15,7 @@ const char* status_name(Status status) noexcept {
     case Status::kSingularAttitude: return "singular_attitude";
     case Status::kTargetNotVisible: return "target_not_visible";
     case Status::kDiverged: return "diverged";
+    case Status::kGroundContact: return "ground_contact";
   }
   return "unknown";
 }
@@ -32,6 +33,7 @@ const char* status_message(Status status) noexcept {
     case Status::kSingularAttitude: return "attitude at the Euler singularity (|cos pitch| ~ 0)";
     case Status::kTargetNotVisible: return "fewer than 3 target features are visible";
     case Status::kDiverged: return "the simulated state diverged";
+    case Status::kGroundContact: return "the UAV reached the target plane (height <= 0)";
   }
   return "unknown status";
 }

@@ -38,27 +38,34 @@ Status estimate_relative_velocity(const Camera& camera, const VelocityEstimatorP
   }
   if (!(height_m > 0)) return Status::kInvalidArgument;
 
-  // b_k = d(vp_k)/dt - L_psik psi_dot, then centred sums.
-  Vec2 vp_mean = Vec2::Zero(), b_mean = Vec2::Zero();
+  // b_k = d(vp_k)/dt - L_psik psi_dot, then centred sums. Features are taken relative to
+  // the first one (a shift the regression slope is invariant to), so that coincident
+  // features give a spread of exactly zero and sums stay well scaled.
   for (Eigen::Index k = 0; k < n; ++k) {
     if (!v_px.row(k).allFinite() || !v_px_rate.row(k).allFinite()) {
       out.bad_index = static_cast<int>(k);
       return Status::kNonFinite;
     }
+  }
+  const Vec2 origin = v_px.row(0).transpose();
+  auto rhs = [&](Eigen::Index k) {
     const Vec2 vp = v_px.row(k).transpose();
-    vp_mean += vp;
-    b_mean += v_px_rate.row(k).transpose() - yaw_rate * Vec2(vp.y(), -vp.x());
+    return Vec2(v_px_rate.row(k).transpose() - yaw_rate * Vec2(vp.y(), -vp.x()));
+  };
+  Vec2 d_mean = Vec2::Zero(), b_mean = Vec2::Zero();
+  for (Eigen::Index k = 0; k < n; ++k) {
+    d_mean += v_px.row(k).transpose() - origin;
+    b_mean += rhs(k);
   }
   const Scalar inv_n = Scalar(1) / static_cast<Scalar>(n);
-  vp_mean *= inv_n;
+  d_mean *= inv_n;
   b_mean *= inv_n;
+  const Vec2 vp_mean = origin + d_mean;
   Scalar spread = 0, cross = 0;  // S and sum (vp_k - vp_g).(b_k - b_g)
   for (Eigen::Index k = 0; k < n; ++k) {
-    const Vec2 vp = v_px.row(k).transpose();
-    const Vec2 b = v_px_rate.row(k).transpose() - yaw_rate * Vec2(vp.y(), -vp.x());
-    const Vec2 dvp = vp - vp_mean;
+    const Vec2 dvp = (v_px.row(k).transpose() - origin) - d_mean;
     spread += dvp.squaredNorm();
-    cross += dvp.dot(b - b_mean);
+    cross += dvp.dot(rhs(k) - b_mean);
   }
 
   // Closed-form singular values of L_v (see header).

@@ -8,6 +8,7 @@ Conventions: NED inertial frame, forward-right-down body frame, the camera frame
 body frame, ZYX Euler angles ``rpy = (roll, pitch, yaw)`` in rad, SI units, pixels ``(u, n)``.
 """
 
+from uavtrack import _core
 from uavtrack._core import (
     GRAVITY,
     MAX_FEATURES,
@@ -40,7 +41,29 @@ from uavtrack._core import (
     yaw_rotation,
 )
 
+from uavtrack import analysis, presets
+from uavtrack.analysis import steady_state
+from uavtrack.scenario import IRREGULAR, RECTANGLE, Scenario
+from uavtrack.simulation import SimulationResult, simulate
+
+Controller = _core.Controller
+check_gains = _core.check_gains
+gains_from_convergence_rate = _core.gains_from_convergence_rate
+lyapunov_value = _core.lyapunov_value
+
 __all__ = [
+    "IRREGULAR",
+    "RECTANGLE",
+    "Controller",
+    "Scenario",
+    "SimulationResult",
+    "analysis",
+    "check_gains",
+    "gains_from_convergence_rate",
+    "lyapunov_value",
+    "presets",
+    "simulate",
+    "steady_state",
     "GRAVITY",
     "MAX_FEATURES",
     "Camera",

@@ -20,6 +20,7 @@ enum class Status : int {
   kSingularAttitude,   ///< |cos(pitch)| too small: Euler rates undefined
   kTargetNotVisible,   ///< fewer than 3 target features visible
   kDiverged,           ///< a simulated state left its valid range
+  kGroundContact,      ///< the UAV reached the target plane (height <= 0)
 };
 
 /// Short, stable identifier ("ok", "too_few_features", ...).
@@ -33,6 +34,7 @@ struct Check {
   const char* field = "";        ///< name of the offending field ("" when ok)
   const char* requirement = "";  ///< what the field must satisfy, e.g. "> 0"
   double value = 0.0;            ///< the offending value
+  const char* scope = "";        ///< enclosing parameter group, e.g. "position" ("" at top level)
 
   [[nodiscard]] constexpr bool ok() const noexcept { return status == Status::kOk; }
 };
@@ -49,6 +51,11 @@ struct Checker {
     return *this;
   }
 };
+/// The check of a nested parameter struct, tagged with its group name (first failure wins).
+constexpr Check in_scope(Check check, const char* scope) noexcept {
+  if (!check.ok() && check.scope[0] == '\0') check.scope = scope;
+  return check;
+}
 }  // namespace detail
 
 }  // namespace uavtrack

@@ -1,0 +1,47 @@
+#pragma once
+// The gain-switching PD attitude loop (paper eqs. (44)-(45), sign fixed per SPEC section 9
+// item 2):
+//
+//   dPhi = Phi - Phi_d (yaw difference wrapped to (-pi, pi]),  dw = omega - omega_d, omega_d = 0
+//   s' = k'_P dPhi + k'_D dw                                                     (45)
+//   tau = omega x (J omega) - K'_P J dPhi - K'_D J dw - K'_eps n(eps', s')      (44), J nominal
+// The traditional PD baseline drops the K'_eps n' term.
+
+#include <limits>
+
+#include "uavtrack/status.hpp"
+#include "uavtrack/switching.hpp"
+#include "uavtrack/types.hpp"
+
+namespace uavtrack {
+
+/// Attitude-loop parameters. Defaults: the paper's Table 1 (SPEC section 7).
+struct AttitudeLoopParams {
+  Scalar k_P = 8;
+  Scalar k_D = 4;
+  Scalar epsilon = Scalar(0.3);
+  Scalar k_eps = 1;  ///< bounding scalar of condition (49); used by check_gains() only
+  Vec3 K_P = Vec3(10, 10, 10);  ///< diagonal (1/s^2)
+  Vec3 K_D = Vec3(5, 5, 5);     ///< diagonal (1/s)
+  /// Diagonal (N m); the paper's K'_eps = k'_eps J-bar with k'_eps = 1.
+  Vec3 K_eps_Nm = Vec3(Scalar(0.0081), Scalar(0.0081), Scalar(0.0142));
+  Vec3 nominal_inertia_kgm2 = Vec3(Scalar(0.0081), Scalar(0.0081), Scalar(0.0142));  ///< J-bar
+  SwitchingFunction switching = SwitchingFunction::kVector;
+  bool robust = true;  ///< false: traditional PD
+  Scalar max_torque_Nm = std::numeric_limits<Scalar>::infinity();  ///< per-axis |tau_i| limit
+
+  [[nodiscard]] Check validate() const noexcept;
+};
+
+struct TorqueCommand {
+  Vec3 torque_Nm = Vec3::Zero();
+  Vec3 s = Vec3::Zero();         ///< s' of eq. (45)
+  bool inside_boundary = false;  ///< |s'| < eps'
+};
+
+/// One evaluation of the attitude loop for attitude rpy (rad), body rates omega_B (rad/s) and
+/// the commanded attitude (rad). Returns kNonFinite on NaN/inf input (command untouched).
+Status attitude_loop(const AttitudeLoopParams& params, const Vec3& rpy, const Vec3& omega_B,
+                     const Vec3& rpy_cmd, TorqueCommand& out) noexcept;
+
+}  // namespace uavtrack

@@ -1,0 +1,49 @@
+#include "uavtrack/controller.hpp"
+
+#include <cmath>
+
+#include "uavtrack/frames.hpp"
+#include "uavtrack/virtual_camera.hpp"
+
+namespace uavtrack {
+
+Check ControllerParams::validate() const noexcept {
+  const Check checks[] = {detail::in_scope(camera.validate(), "camera"),
+                          detail::in_scope(metrology.validate(), "metrology"),
+                          detail::in_scope(estimator.validate(), "estimator"),
+                          detail::in_scope(position.validate(), "position"),
+                          detail::in_scope(attitude.validate(), "attitude")};
+  for (const Check& c : checks) {
+    if (!c.ok()) return c;
+  }
+  return Check{};
+}
+
+Status outer_loop_step(const ControllerParams& params, const VisionInput& input,
+                       OuterLoopResult& out) noexcept {
+  if (input.features_px.rows() < 3) return Status::kTooFewFeatures;
+  if (!std::isfinite(input.height_m)) return Status::kNonFinite;
+  if (!(input.height_m > 0)) return Status::kInvalidArgument;
+  Points2 v_px;
+  int bad = -1;
+  Status status = virtual_feature_velocities(params.camera, input.features_px, input.flow_px,
+                                             input.rpy, input.omega_B, v_px, out.virtual_rate_px,
+                                             &bad);
+  if (status != Status::kOk) return status;
+  status = measure_virtual(params.camera, params.metrology, v_px, input.height_m, input.rpy.z(),
+                           out.metrology);
+  if (status != Status::kOk) return status;
+  const Scalar yaw_rate = euler_rate_matrix(input.rpy).row(2).dot(input.omega_B);
+  status = estimate_relative_velocity(params.camera, params.estimator, v_px, out.virtual_rate_px,
+                                      input.height_m, input.rpy.z(), yaw_rate, out.velocity);
+  if (status != Status::kOk) return status;
+  return position_loop(params.position, out.metrology.delta_xi_I, out.velocity.delta_v_I,
+                       out.command);
+}
+
+Status attitude_step(const ControllerParams& params, const Vec3& rpy, const Vec3& omega_B,
+                     const PositionCommand& command, TorqueCommand& out) noexcept {
+  return attitude_loop(params.attitude, rpy, omega_B, command.attitude_rad, out);
+}
+
+}  // namespace uavtrack

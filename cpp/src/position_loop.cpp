@@ -1,0 +1,72 @@
+#include "uavtrack/position_loop.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace uavtrack {
+
+Check PositionLoopParams::validate() const noexcept {
+  detail::Checker c;
+  c.require(std::isfinite(k_P) && k_P > 0, "k_P", "finite and > 0", k_P)
+      .require(std::isfinite(k_D) && k_D > 0, "k_D", "finite and > 0", k_D)
+      .require(std::isfinite(epsilon) && epsilon > 0, "epsilon", "finite and > 0", epsilon)
+      .require(std::isfinite(k_eps) && k_eps >= 0, "k_eps", "finite and >= 0", k_eps)
+      .require(K_P.allFinite() && (K_P.array() > 0).all(), "K_P", "finite and > 0", K_P.minCoeff())
+      .require(K_D.allFinite() && (K_D.array() > 0).all(), "K_D", "finite and > 0", K_D.minCoeff())
+      .require(K_eps_N.allFinite() && (K_eps_N.array() >= 0).all(), "K_eps_N", "finite and >= 0",
+               K_eps_N.minCoeff())
+      .require(std::isfinite(nominal_mass_kg) && nominal_mass_kg > 0, "nominal_mass_kg",
+               "finite and > 0", nominal_mass_kg)
+      .require(switching == SwitchingFunction::kVector || switching == SwitchingFunction::kAxis,
+               "switching", "0 (vector) or 1 (axis)", static_cast<double>(static_cast<int>(switching)))
+      .require(std::isfinite(yaw_setpoint_rad), "yaw_setpoint_rad", "finite", yaw_setpoint_rad)
+      .require(max_thrust_N > 0, "max_thrust_N", "> 0 (inf for none)", max_thrust_N)
+      .require(std::isfinite(max_tilt_rad) && max_tilt_rad > 0 && max_tilt_rad < Scalar(1.5707963),
+               "max_tilt_rad", "in (0, pi/2)", max_tilt_rad)
+      .require(std::isfinite(min_vertical_N) && min_vertical_N > 0, "min_vertical_N",
+               "finite and > 0", min_vertical_N);
+  return c.result;
+}
+
+Status position_loop(const PositionLoopParams& params, const Vec3& delta_xi_I,
+                     const Vec3& delta_v_I, PositionCommand& out) noexcept {
+  if (!delta_xi_I.allFinite() || !delta_v_I.allFinite()) return Status::kNonFinite;
+  const Scalar m = params.nominal_mass_kg;
+  const Vec3 s = params.k_P * delta_xi_I + params.k_D * delta_v_I;
+  Vec3 F = Vec3(0, 0, -m * kGravity) - m * params.K_P.cwiseProduct(delta_xi_I) -
+           m * params.K_D.cwiseProduct(delta_v_I);
+  if (params.robust) {
+    F -= params.K_eps_N.cwiseProduct(switching_function(params.switching, params.epsilon, s));
+  }
+  // Limits, then eq. (43).
+  Vec3 u = -F;
+  bool limited = false;
+  if (u.z() < params.min_vertical_N) {
+    u.z() = params.min_vertical_N;
+    limited = true;
+  }
+  const Scalar horizontal = u.head<2>().norm();
+  const Scalar max_horizontal = u.z() * std::tan(params.max_tilt_rad);
+  if (horizontal > max_horizontal) {
+    u.head<2>() *= max_horizontal / horizontal;
+    limited = true;
+  }
+  Scalar u1 = u.norm();
+  if (u1 > params.max_thrust_N) {
+    u *= params.max_thrust_N / u1;
+    u1 = params.max_thrust_N;
+    limited = true;
+  }
+  const Scalar psi = params.yaw_setpoint_rad;
+  const Scalar c = std::cos(psi), sn = std::sin(psi);
+  const Scalar sin_phi = std::clamp((u.x() * sn - u.y() * c) / u1, Scalar(-1), Scalar(1));
+  out.thrust_N = u1;
+  out.attitude_rad = Vec3(std::asin(sin_phi), std::atan2(u.x() * c + u.y() * sn, u.z()), psi);
+  out.force_I_N = F;
+  out.s = s;
+  out.inside_boundary = inside_boundary_layer(params.switching, params.epsilon, s);
+  out.limited = limited;
+  return Status::kOk;
+}
+
+}  // namespace uavtrack

@@ -1,0 +1,135 @@
+"""Steady-state statistics as in the paper's Table 2, and other run metrics.
+
+Table 2 reports, per axis, the mean, the amplitude ``(max - min) / 2`` and the accuracy
+``|mean| + 3 std`` ("3 sigma") of the steady-state position error. The paper does not say
+which window it uses; here the window is the second half of the run (``t >= T/2``; for the
+60 s hover presets, 30-60 s). The PD loop's horizontal transient is slow: with a window from
+10 s its residual transient inflates the amplitude by about 30 %. Axes x and y are the true
+horizontal error (UAV minus target centroid), z is the true height error e_h = h - z_d.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from uavtrack.simulation import SimulationResult
+
+
+SETTLING_THRESHOLD_M = 0.05
+"""Horizontal error below which a run counts as settled (the paper's 0.05 m)."""
+
+AXES = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class AxisStats:
+    """Steady-state statistics of one error component (m)."""
+
+    mean: float
+    amplitude: float
+    accuracy: float
+    std: float
+
+    def to_dict(self) -> dict[str, float]:
+        return {"mean": self.mean, "amplitude": self.amplitude, "accuracy": self.accuracy}
+
+
+def default_window_start(result: SimulationResult) -> float:
+    """Start of the default steady-state window: half the scenario's duration (s)."""
+    return 0.5 * result.scenario.duration_s
+
+
+def window_mask(result: SimulationResult, start_s: Optional[float] = None) -> np.ndarray:
+    """Boolean mask of the samples with ``t >= start_s`` (default: the second half of the run)."""
+    if start_s is None:
+        start_s = default_window_start(result)
+    if not np.isfinite(start_s) or start_s < 0:
+        raise ValueError(f"start_s must be finite and >= 0, got {start_s}")
+    mask = result.t >= start_s
+    if not mask.any():
+        raise ValueError(
+            f"the run ends at t = {result.duration:g} s, before the steady-state window starts "
+            f"(start_s = {start_s:g} s); run longer or pass a smaller start_s"
+        )
+    return mask
+
+
+def position_errors(result: SimulationResult) -> np.ndarray:
+    """(T, 3) true errors: horizontal x, y (UAV minus target centroid) and e_h (m)."""
+    return np.column_stack([result.rel_position_true[:, :2], result.height_error])
+
+
+def axis_stats(values: np.ndarray) -> AxisStats:
+    """Table 2 statistics of a 1-D error series."""
+    mean = float(np.mean(values))
+    std = float(np.std(values))
+    return AxisStats(
+        mean=mean,
+        amplitude=float((np.max(values) - np.min(values)) / 2),
+        accuracy=abs(mean) + 3 * std,
+        std=std,
+    )
+
+
+def steady_state(result: SimulationResult, start_s: Optional[float] = None) -> dict[str, AxisStats]:
+    """Table 2 statistics per axis over ``t >= start_s`` (default: the second half of the run):
+    {"x", "y", "z"} -> AxisStats."""
+    errors = position_errors(result)[window_mask(result, start_s)]
+    return {axis: axis_stats(errors[:, i]) for i, axis in enumerate(AXES)}
+
+
+def settling_time(result: SimulationResult, threshold_m: float = SETTLING_THRESHOLD_M) -> Optional[float]:
+    """First time after which the horizontal error stays below ``threshold_m`` (s), or None."""
+    horizontal = np.linalg.norm(result.rel_position_true[:, :2], axis=1)
+    outside = np.flatnonzero(horizontal >= threshold_m)
+    if len(outside) == 0:
+        return float(result.t[0])
+    last = outside[-1]
+    if last + 1 >= len(result.t):
+        return None
+    return float(result.t[last + 1])
+
+
+def centroid_max_px(result: SimulationResult, start_s: Optional[float] = None) -> float:
+    """Largest distance of the virtual centroid from the image centre in the window (px)."""
+    return float(np.max(np.linalg.norm(result.centroid_px[window_mask(result, start_s)], axis=1)))
+
+
+def velocity_estimate_rms(result: SimulationResult, start_s: Optional[float] = None) -> float:
+    """RMS of |dv_est - dv_true| in the window (m/s)."""
+    err = (result.rel_velocity_est - result.rel_velocity_true)[window_mask(result, start_s)]
+    return float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+
+
+def tracking_rms(result: SimulationResult, start_s: Optional[float] = None) -> float:
+    """RMS of the 3-D true position error (x, y, e_h) in the window (m)."""
+    err = position_errors(result)[window_mask(result, start_s)]
+    return float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+
+
+def summary(result: SimulationResult, start_s: Optional[float] = None) -> dict[str, object]:
+    """The metrics of ``uavtrack run --json``."""
+    scenario = result.scenario
+    out: dict[str, object] = {
+        "scenario": scenario.name,
+        "controller": scenario.controller,
+        "status": result.status,
+        "message": result.message,
+        "desired_height_m": result.desired_height,
+        "duration_s": result.duration,
+    }
+    try:
+        stats = steady_state(result, start_s)
+    except ValueError:
+        stats = None
+    out["steady_state"] = {a: s.to_dict() for a, s in stats.items()} if stats else None
+    start = default_window_start(result) if start_s is None else start_s
+    out["steady_state_window_s"] = [start, result.duration]
+    out["settling_time_s"] = settling_time(result)
+    out["centroid_max_px"] = centroid_max_px(result, start_s) if stats else None
+    out["velocity_estimate_rms_mps"] = velocity_estimate_rms(result, start_s) if stats else None
+    out["tracking_rms_m"] = tracking_rms(result, start_s) if stats else None
+    return out

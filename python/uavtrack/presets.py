@@ -1,0 +1,128 @@
+"""The paper's scenarios as data (SPEC section 7).
+
+Each preset is a function returning a :class:`~uavtrack.Scenario`; keyword arguments override
+any field, e.g. ``presets.hover(controller="pd", initial_position=(1, 2, -3))``.
+On the command line the presets are named as in :data:`PRESETS`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+from uavtrack.scenario import (
+    IRREGULAR,
+    PAPER_FLOW_STD_PX_S,
+    PAPER_GYRO_STD_RAD_S,
+    PAPER_PIXEL_STD_PX,
+    RECTANGLE,
+    Scenario,
+)
+
+TABLE2_INITIAL_POSITIONS: tuple[tuple[float, float, float], ...] = (
+    (1.0, 0.8, -4.0),
+    (1.0, 2.0, -3.0),
+    (0.0, 0.8, -1.5),
+)
+"""Table 2's three initial positions (m, NED). The third is garbled in the extracted text."""
+
+PAPER_NOISE: dict[str, float] = {
+    "pixel_std_px": PAPER_PIXEL_STD_PX,
+    "flow_std_px_s": PAPER_FLOW_STD_PX_S,
+    "gyro_std_rad_s": PAPER_GYRO_STD_RAD_S,
+}
+"""Sensor noise of the paper's Scenario 2 (section 5.2), as standard deviations."""
+
+EXACT_MODEL: dict[str, Any] = {
+    "mass_kg": 2.1,
+    "inertia_kgm2": (0.0081, 0.0081, 0.0142),
+    "disturbance": "none",
+}
+"""True vehicle equal to the nominal one and no disturbance (the paper's Fig. 10/11 runs)."""
+
+
+def hover(**overrides: Any) -> Scenario:
+    """Scenario 1: hover above the static rectangle (Figs. 5-9, Table 2). Noise-free, with the
+    paper's disturbances and the mass mismatch of SPEC section 9 item 5 (m = 2.245 kg)."""
+    return Scenario(name="hover", duration_s=60.0, notes="paper Scenario 1").replace(**overrides)
+
+
+def hover_irregular(**overrides: Any) -> Scenario:
+    """Scenario 1 with the irregular six-point target (Fig. 11)."""
+    return hover(name="hover-irregular", target_points=IRREGULAR).replace(**overrides)
+
+
+def imaging(criterion: str = "sigma1", target: str = "rectangle", **overrides: Any) -> Scenario:
+    """The imaging-effect runs of Figs. 10-11: exact model, no disturbance, and one of the
+    three observation criteria: ``"sigma1"`` (sigma = 1), ``"sigma08"`` (sigma = 0.8) or
+    ``"constant"`` (constant height: the initial height of 4 m is held)."""
+    criteria: dict[str, dict[str, Any]] = {
+        "sigma1": {"sigma": 1.0},
+        "sigma08": {"sigma": 0.8},
+        "constant": {"height_mode": "constant", "height_setpoint_m": 4.0},
+    }
+    targets = {"rectangle": RECTANGLE, "irregular": IRREGULAR}
+    if criterion not in criteria:
+        raise ValueError(f"criterion must be one of {', '.join(map(repr, criteria))}, got {criterion!r}")
+    if target not in targets:
+        raise ValueError(f"target must be one of {', '.join(map(repr, targets))}, got {target!r}")
+    name = f"imaging-{criterion}-{target}"
+    return hover(name=name, target_points=targets[target], **EXACT_MODEL, **criteria[criterion]).replace(
+        **overrides
+    )
+
+
+def hover_sigma08(**overrides: Any) -> Scenario:
+    """Scenario 1, sigma = 0.8 (Fig. 10 conditions: exact model, no disturbance)."""
+    return imaging("sigma08", name="hover-sigma08").replace(**overrides)
+
+
+def hover_constant_height(**overrides: Any) -> Scenario:
+    """Scenario 1 at constant height (Fig. 10 conditions: exact model, no disturbance)."""
+    return imaging("constant", name="hover-constant-height").replace(**overrides)
+
+
+def _tracking(name: str, path: str, **overrides: Any) -> Scenario:
+    return hover(
+        name=name,
+        target_path=path,
+        initial_position=(1.0, 1.5, -3.0),
+        duration_s=40.0,
+        notes="paper Scenario 2 (speeds and radii are ours, SPEC section 7)",
+        **PAPER_NOISE,
+    ).replace(**overrides)
+
+
+def track_circle(**overrides: Any) -> Scenario:
+    """Scenario 2: the rectangle moves on the circle (2 sin 0.2t, 2 (1 - cos 0.2t)) m (Figs. 12-13)."""
+    return _tracking("track-circle", "circle", **overrides)
+
+
+def track_s(**overrides: Any) -> Scenario:
+    """Scenario 2: the S path (0.4 t, 1.5 sin 0.2t) m (Figs. 14-15)."""
+    return _tracking("track-s", "s", **overrides)
+
+
+def track_line(**overrides: Any) -> Scenario:
+    """Scenario 2: 0.4 m/s along +x, turning to +y at t = 20 s (Figs. 16-17)."""
+    return _tracking("track-line", "line", **overrides)
+
+
+PRESETS: dict[str, Callable[..., Scenario]] = {
+    "hover": hover,
+    "hover-irregular": hover_irregular,
+    "hover-sigma08": hover_sigma08,
+    "hover-constant-height": hover_constant_height,
+    "track-circle": track_circle,
+    "track-s": track_s,
+    "track-line": track_line,
+}
+"""Command-line names of the presets."""
+
+
+def get(name: str, **overrides: Any) -> Scenario:
+    """The preset called ``name`` (a key of :data:`PRESETS`), with overrides."""
+    try:
+        factory = PRESETS[name]
+    except KeyError:
+        raise ValueError(f"unknown scenario {name!r}; valid: {', '.join(PRESETS)}") from None
+    return factory(**overrides)

@@ -1,0 +1,127 @@
+"""Running a scenario in the compiled core, and the result it returns."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from uavtrack import _core
+from uavtrack.scenario import Scenario
+
+ARRAY_FIELDS: tuple[str, ...] = (
+    "t",
+    "position",
+    "velocity",
+    "attitude",
+    "body_rates",
+    "target_position",
+    "target_velocity",
+    "features_px",
+    "virtual_features_px",
+    "centroid_px",
+    "radius_px",
+    "rel_position_est",
+    "rel_position_true",
+    "rel_velocity_est",
+    "rel_velocity_true",
+    "height_error",
+    "thrust",
+    "torque",
+    "attitude_cmd",
+    "rotor_speeds",
+    "switching_outer",
+    "switching_inner",
+)
+"""Names of the time-series fields of :class:`SimulationResult` (first axis time)."""
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """A recorded closed-loop run. NED frame, SI units; T samples, N target features.
+
+    Attributes:
+        t: (T,) time (s).
+        position, velocity: (T, 3) true UAV position (m) and velocity (m/s), NED.
+        attitude: (T, 3) true (roll, pitch, yaw) (rad).
+        body_rates: (T, 3) true body rates (rad/s).
+        target_position, target_velocity: (T, 3) centroid of the target points (m) and its
+            velocity (m/s).
+        features_px: (T, N, 2) measured real-image features (px), NaN where not visible.
+        virtual_features_px: (T, N, 2) centred virtual-image features (px), NaN where not visible.
+        centroid_px: (T, 2) virtual centroid, eq. (8) (px; (0, 0) is the image centre).
+        radius_px: (T,) observation-circle radius, eq. (10) (px).
+        rel_position_est, rel_position_true: (T, 3) the error state dxi, UAV minus desired point
+            (target centroid at the desired height), estimated by the metrology and true (m).
+        rel_velocity_est, rel_velocity_true: (T, 3) dv, UAV minus target velocity (m/s).
+        height_error: (T,) true e_h = h - z_d (m), positive when too high.
+        thrust: (T,) commanded u1 (N).  torque: (T, 3) commanded tau (N m).
+        attitude_cmd: (T, 3) (phi_d, theta_d, psi_d) (rad).
+        rotor_speeds: (T, 4) rotor speeds (rad/s); zeros with the ideal actuator.
+        switching_outer, switching_inner: (T,) bool, |s| < eps in the position / attitude loop.
+        desired_height: true z_d from the target geometry (m).
+        status: "ok" or why the run stopped early ("target_not_visible", "diverged", ...).
+        message: a human-readable status with the time it happened.
+        scenario: the scenario that produced it.
+    Measured quantities are held between camera frames (sample-and-hold at the camera rate).
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    attitude: np.ndarray
+    body_rates: np.ndarray
+    target_position: np.ndarray
+    target_velocity: np.ndarray
+    features_px: np.ndarray
+    virtual_features_px: np.ndarray
+    centroid_px: np.ndarray
+    radius_px: np.ndarray
+    rel_position_est: np.ndarray
+    rel_position_true: np.ndarray
+    rel_velocity_est: np.ndarray
+    rel_velocity_true: np.ndarray
+    height_error: np.ndarray
+    thrust: np.ndarray
+    torque: np.ndarray
+    attitude_cmd: np.ndarray
+    rotor_speeds: np.ndarray
+    switching_outer: np.ndarray
+    switching_inner: np.ndarray
+    desired_height: float
+    status: str
+    message: str
+    scenario: Scenario
+
+    @property
+    def ok(self) -> bool:
+        """Whether the run completed its full duration."""
+        return self.status == "ok"
+
+    @property
+    def duration(self) -> float:
+        """Last recorded time (s)."""
+        return float(self.t[-1]) if len(self.t) else 0.0
+
+    def __repr__(self) -> str:
+        return (
+            f"SimulationResult(scenario={self.scenario.name!r}, controller={self.scenario.controller!r}, "
+            f"samples={len(self.t)}, status={self.status!r})"
+        )
+
+    @classmethod
+    def _from_core(cls, raw: dict[str, Any], scenario: Scenario) -> SimulationResult:
+        for name in ARRAY_FIELDS:
+            raw[name].setflags(write=False)
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in raw.items() if k in names}, scenario=scenario)
+
+
+def simulate(scenario: Scenario) -> SimulationResult:
+    """Run ``scenario`` entirely in the compiled core (the GIL is released while it runs)."""
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"scenario must be a uavtrack.Scenario, got {type(scenario).__name__}")
+    raw = _core.simulate(scenario.to_config())
+    return SimulationResult._from_core(raw, scenario)
