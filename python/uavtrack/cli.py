@@ -39,6 +39,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=float, default=None, metavar="S", help="simulated seconds")
     run.add_argument("--seed", type=int, default=None, metavar="N", help="noise seed")
     run.add_argument("--json", action="store_true", help="print one JSON object")
+    run.add_argument("--plot", metavar="DIR", default=None, help="write the scenario's figures as PNG to DIR")
 
     t2 = sub.add_parser("table2", help="reproduce the paper's Table 2 beside the paper's values")
     t2.add_argument("--duration", type=float, default=60.0, metavar="S", help="seconds per run (default 60)")
@@ -67,6 +68,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scenario = presets.get(args.scenario, **_overrides(args))
     result = simulate(scenario)
     info = summary(result)
+    written = _write_plots(result, args.plot) if args.plot is not None else []
     if args.json:
         print(json.dumps(_jsonable(info)))
     else:
@@ -83,7 +85,32 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(f"settling time (|horizontal error| < 0.05 m): {'never' if settle is None else f'{settle:.2f} s'}")
             print(f"centroid max distance from image centre: {info['centroid_max_px']:.2f} px")
             print(f"velocity estimate RMS error: {info['velocity_estimate_rms_mps']:.2e} m/s")
+        for path in written:
+            print(f"wrote {path}")
     return 0 if result.ok else 1
+
+
+def _write_plots(result: Any, directory: str) -> list[str]:
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from uavtrack.plotting import scenario_figures
+
+    other = "pd" if result.scenario.controller == "gs-pd" else "gs-pd"
+    baseline = simulate(result.scenario.replace(controller=other))
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, fig in scenario_figures(result, baseline).items():
+        path = out / f"{result.scenario.name}_{result.scenario.controller}_{name}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(str(path))
+    return written
 
 
 def _cmd_table2(args: argparse.Namespace) -> int:

@@ -74,8 +74,10 @@ def table2(duration_s: float = 60.0, start_s: Optional[float] = None) -> list[di
 def format_table(rows: list[dict[str, Any]]) -> str:
     """A plain-text table, ours beside the paper's."""
 
-    def num(x: Optional[float]) -> str:
-        return "      -" if x is None else f"{x:+.4f}"
+    def num(x: Optional[float], signed: bool = True) -> str:
+        if x is None:
+            return "-"
+        return f"{x:+.4f}" if signed else f"{x:.4f}"
 
     header = (
         f"{'variant':<14} {'initial position':<17} {'ctrl':<6} {'axis':<4} "
@@ -86,7 +88,8 @@ def format_table(rows: list[dict[str, Any]]) -> str:
         pos = "[" + ", ".join(f"{v:g}" for v in r["initial_position"]) + "]"
         lines.append(
             f"{r['variant']:<14} {pos:<17} {r['controller']:<6} {r['axis']:<4} "
-            f"{num(r['mean']):>8} {num(r['amplitude']):>8} {num(r['accuracy']):>8} | "
-            f"{num(r['paper_mean']):>10} {num(r['paper_amplitude']):>8} {num(r['paper_accuracy']):>8}"
+            f"{num(r['mean']):>8} {num(r['amplitude'], False):>8} {num(r['accuracy'], False):>8} | "
+            f"{num(r['paper_mean']):>10} {num(r['paper_amplitude'], False):>8} "
+            f"{num(r['paper_accuracy'], False):>8}"
         )
     return "\n".join(lines)

@@ -1,0 +1,194 @@
+"""Figures of the paper from simulation results. The only module that imports matplotlib.
+
+Every function returns the matplotlib Figure; those that draw into a single axes accept
+``ax=`` to draw into an existing one. Angles are shown in degrees, everything else in SI
+units or pixels, as labelled.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any, Optional
+
+import numpy as np
+
+from uavtrack.analysis import position_errors
+from uavtrack.simulation import SimulationResult
+
+AXIS_LABELS = ("x", "y", "z")
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
+        try:
+            import matplotlib.pyplot as plt  # noqa: F401
+        except ImportError:  # pragma: no cover - headless fallback
+            matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _figure(nrows: int, ncols: int, **kwargs: Any) -> tuple[Any, np.ndarray]:
+    plt = _pyplot()
+    fig, axes = plt.subplots(nrows, ncols, squeeze=False, constrained_layout=True, **kwargs)
+    return fig, axes
+
+
+def _title(result: SimulationResult) -> str:
+    s = result.scenario
+    return f"{s.name} ({s.controller.upper()})"
+
+
+def plot_translation(result: SimulationResult) -> Any:
+    """Fig. 5: UAV and target positions and the UAV velocity over time (NED)."""
+    fig, axes = _figure(2, 1, figsize=(8, 6), sharex=True)
+    ax_p, ax_v = axes[:, 0]
+    for i, name in enumerate(AXIS_LABELS):
+        (line,) = ax_p.plot(result.t, result.position[:, i], label=f"UAV {name}")
+        desired = result.target_position[:, i] if i < 2 else np.full_like(result.t, -result.desired_height)
+        ax_p.plot(result.t, desired, "--", color=line.get_color(), lw=1, label=f"desired {name}")
+        ax_v.plot(result.t, result.velocity[:, i], label=f"v{name}")
+    ax_p.set_ylabel("position (m, NED)")
+    ax_v.set_ylabel("velocity (m/s)")
+    ax_v.set_xlabel("time (s)")
+    ax_p.legend(ncol=3, fontsize="small")
+    ax_v.legend(ncol=3, fontsize="small")
+    ax_p.set_title(f"{_title(result)}: translation (Fig. 5)")
+    for ax in (ax_p, ax_v):
+        ax.grid(True, alpha=0.3)
+    return fig
+
+
+def plot_rotation(result: SimulationResult) -> Any:
+    """Fig. 6: attitude (with its command) and body rates over time."""
+    fig, axes = _figure(2, 1, figsize=(8, 6), sharex=True)
+    ax_a, ax_w = axes[:, 0]
+    for i, name in enumerate(("roll", "pitch", "yaw")):
+        (line,) = ax_a.plot(result.t, np.degrees(result.attitude[:, i]), label=name)
+        ax_a.plot(result.t, np.degrees(result.attitude_cmd[:, i]), "--", color=line.get_color(), lw=1,
+                  label=f"{name} cmd")
+        ax_w.plot(result.t, np.degrees(result.body_rates[:, i]), label=f"$\\omega_{name[0]}$")
+    ax_a.set_ylabel("attitude (deg)")
+    ax_w.set_ylabel("body rates (deg/s)")
+    ax_w.set_xlabel("time (s)")
+    ax_a.legend(ncol=3, fontsize="small")
+    ax_w.legend(ncol=3, fontsize="small")
+    ax_a.set_title(f"{_title(result)}: rotation (Fig. 6)")
+    for ax in (ax_a, ax_w):
+        ax.grid(True, alpha=0.3)
+    return fig
+
+
+def plot_centroid(result: SimulationResult) -> Any:
+    """Fig. 7/9: (a) the target centroid's path on the virtual image plane and (b) its
+    distance from the image centre over time."""
+    fig, axes = _figure(1, 2, figsize=(11, 4.5))
+    ax_img, ax_dev = axes[0]
+    s = result.scenario
+    half_w, half_h = s.width_px / 2, s.height_px / 2
+    ax_img.add_patch(
+        _pyplot().Rectangle((-half_w, -half_h), s.width_px, s.height_px, fill=False, ls=":", color="gray")
+    )
+    c = result.centroid_px
+    ax_img.plot(c[:, 0], c[:, 1], lw=1)
+    ax_img.plot(c[0, 0], c[0, 1], "o", label="start")
+    ax_img.plot(c[-1, 0], c[-1, 1], "s", label="end")
+    ax_img.plot(0, 0, "k+", ms=12, label="image centre")
+    ax_img.set_xlabel("virtual u (px)")
+    ax_img.set_ylabel("virtual n (px)")
+    ax_img.set_aspect("equal", adjustable="datalim")
+    ax_img.invert_yaxis()
+    ax_img.legend(fontsize="small")
+    ax_img.set_title("(a) centroid on the virtual image")
+    ax_dev.plot(result.t, np.linalg.norm(c, axis=1))
+    ax_dev.set_xlabel("time (s)")
+    ax_dev.set_ylabel("distance from image centre (px)")
+    ax_dev.set_title("(b) centroid deviation")
+    ax_dev.grid(True, alpha=0.3)
+    fig.suptitle(f"{_title(result)}: target centroid (Fig. {'7' if s.controller == 'gs-pd' else '9'})")
+    return fig
+
+
+def plot_errors(results: Mapping[str, SimulationResult], title: str = "position error") -> Any:
+    """Fig. 8/13/15/17: the true error (x, y horizontal, z = e_h) over time for several runs,
+    e.g. ``{"GS-PD": r1, "PD": r2}``."""
+    fig, axes = _figure(3, 1, figsize=(8, 7), sharex=True)
+    for label, result in results.items():
+        err = position_errors(result)
+        for i in range(3):
+            axes[i, 0].plot(result.t, err[:, i], label=label, lw=1)
+    for i, name in enumerate(("x error (m)", "y error (m)", "e_h = h - z_d (m)")):
+        axes[i, 0].set_ylabel(name)
+        axes[i, 0].grid(True, alpha=0.3)
+    axes[0, 0].legend()
+    axes[-1, 0].set_xlabel("time (s)")
+    axes[0, 0].set_title(title)
+    return fig
+
+
+def plot_imaging(results: Sequence[SimulationResult], labels: Optional[Sequence[str]] = None) -> Any:
+    """Fig. 10/11: the target's outline on the virtual image at the end of each run, with the
+    observation circle of radius r (eq. 10) around its centroid."""
+    labels = list(labels) if labels is not None else [r.scenario.name for r in results]
+    fig, axes = _figure(1, len(results), figsize=(4 * len(results), 3.8))
+    for ax, result, label in zip(axes[0], results, labels):
+        s = result.scenario
+        v = result.virtual_features_px[-1]
+        closed = np.vstack([v, v[:1]])
+        ax.plot(closed[:, 0], closed[:, 1], "o-", label="target outline")
+        centre = result.centroid_px[-1]
+        theta = np.linspace(0, 2 * np.pi, 200)
+        r = result.radius_px[-1]
+        ax.plot(centre[0] + r * np.cos(theta), centre[1] + r * np.sin(theta), "--", label=f"circle r = {r:.1f} px")
+        ax.add_patch(
+            _pyplot().Rectangle((-s.width_px / 2, -s.height_px / 2), s.width_px, s.height_px, fill=False, color="gray")
+        )
+        ax.set_xlim(-s.width_px / 2 - 5, s.width_px / 2 + 5)
+        ax.set_ylim(s.height_px / 2 + 5, -s.height_px / 2 - 5)
+        ax.set_aspect("equal")
+        ax.set_xlabel("virtual u (px)")
+        ax.set_ylabel("virtual n (px)")
+        ax.set_title(f"{label}\nh = {-result.position[-1, 2]:.3f} m")
+        ax.legend(fontsize="x-small", loc="lower right")
+    return fig
+
+
+def plot_trajectory_3d(result: SimulationResult, ax: Any = None) -> Any:
+    """Fig. 12/14/16: the UAV's and the target's paths in 3-D (height up)."""
+    plt = _pyplot()
+    if ax is None:
+        fig = plt.figure(figsize=(7, 6), constrained_layout=True)
+        ax = fig.add_subplot(projection="3d")
+    else:
+        fig = ax.figure
+    p, tp = result.position, result.target_position
+    ax.plot(p[:, 0], p[:, 1], -p[:, 2], label="UAV")
+    ax.plot(tp[:, 0], tp[:, 1], -tp[:, 2], label="target")
+    ax.scatter(*p[0, :2], -p[0, 2], marker="o", label="UAV start")
+    ax.set_xlabel("north (m)")
+    ax.set_ylabel("east (m)")
+    ax.set_zlabel("height (m)")
+    ax.set_title(f"{_title(result)}: 3-D trajectories")
+    ax.legend()
+    return fig
+
+
+def scenario_figures(result: SimulationResult, baseline: Optional[SimulationResult] = None) -> dict[str, Any]:
+    """The figures of one run, named for saving: {"translation", "rotation", "centroid",
+    "errors", and "trajectory_3d" for moving targets}. ``baseline`` (e.g. the PD run) is
+    drawn beside ``result`` in the error plot."""
+    figures = {
+        "translation": plot_translation(result),
+        "rotation": plot_rotation(result),
+        "centroid": plot_centroid(result),
+    }
+    runs = {result.scenario.controller.upper(): result}
+    if baseline is not None:
+        runs[baseline.scenario.controller.upper()] = baseline
+    figures["errors"] = plot_errors(runs, title=f"{result.scenario.name}: position error")
+    if result.scenario.target_path != "static":
+        figures["trajectory_3d"] = plot_trajectory_3d(result)
+    return figures
