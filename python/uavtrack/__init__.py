@@ -8,7 +8,7 @@ Conventions: NED inertial frame, forward-right-down body frame, the camera frame
 body frame, ZYX Euler angles ``rpy = (roll, pitch, yaw)`` in rad, SI units, pixels ``(u, n)``.
 """
 
-from uavtrack import _core
+from uavtrack import _core, analysis, presets
 from uavtrack._core import (
     GRAVITY,
     MAX_FEATURES,
@@ -40,8 +40,6 @@ from uavtrack._core import (
     wrap_angle,
     yaw_rotation,
 )
-
-from uavtrack import analysis, presets
 from uavtrack.analysis import steady_state
 from uavtrack.scenario import IRREGULAR, RECTANGLE, Scenario
 from uavtrack.simulation import SimulationResult, simulate
@@ -52,43 +50,43 @@ gains_from_convergence_rate = _core.gains_from_convergence_rate
 lyapunov_value = _core.lyapunov_value
 
 __all__ = [
-    "IRREGULAR",
-    "RECTANGLE",
-    "Controller",
-    "Scenario",
-    "SimulationResult",
-    "analysis",
-    "check_gains",
-    "gains_from_convergence_rate",
-    "lyapunov_value",
-    "presets",
-    "simulate",
-    "steady_state",
     "GRAVITY",
+    "IRREGULAR",
     "MAX_FEATURES",
+    "RECTANGLE",
     "Camera",
+    "Controller",
     "ImageMeasurement",
     "Metrology",
     "MetrologyParams",
     "RankDeficientError",
+    "Scenario",
+    "SimulationResult",
     "VelocityEstimate",
     "VelocityEstimatorParams",
     "__version__",
+    "analysis",
     "body_rates_from_euler_rates",
+    "check_gains",
     "estimate_relative_velocity",
     "estimate_relative_velocity_from_image",
     "euler_from_rotation",
     "euler_rate_matrix",
     "euler_rates",
+    "gains_from_convergence_rate",
     "interaction_matrix",
+    "lyapunov_value",
     "measure",
     "measure_virtual",
     "observe",
     "pixel_velocity",
+    "presets",
     "project",
     "reproject_to_virtual",
     "reprojection_jacobians",
     "rotation_from_euler",
+    "simulate",
+    "steady_state",
     "tilt_rotation",
     "virtual_feature_velocities",
     "wrap_angle",

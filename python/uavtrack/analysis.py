@@ -11,12 +11,10 @@ horizontal error (UAV minus target centroid), z is the true height error e_h = h
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
 from uavtrack.simulation import SimulationResult
-
 
 SETTLING_THRESHOLD_M = 0.05
 """Horizontal error below which a run counts as settled (the paper's 0.05 m)."""
@@ -42,7 +40,7 @@ def default_window_start(result: SimulationResult) -> float:
     return 0.5 * result.scenario.duration_s
 
 
-def window_mask(result: SimulationResult, start_s: Optional[float] = None) -> np.ndarray:
+def window_mask(result: SimulationResult, start_s: float | None = None) -> np.ndarray:
     """Boolean mask of the samples with ``t >= start_s`` (default: the second half of the run)."""
     if start_s is None:
         start_s = default_window_start(result)
@@ -74,14 +72,14 @@ def axis_stats(values: np.ndarray) -> AxisStats:
     )
 
 
-def steady_state(result: SimulationResult, start_s: Optional[float] = None) -> dict[str, AxisStats]:
+def steady_state(result: SimulationResult, start_s: float | None = None) -> dict[str, AxisStats]:
     """Table 2 statistics per axis over ``t >= start_s`` (default: the second half of the run):
     {"x", "y", "z"} -> AxisStats."""
     errors = position_errors(result)[window_mask(result, start_s)]
     return {axis: axis_stats(errors[:, i]) for i, axis in enumerate(AXES)}
 
 
-def settling_time(result: SimulationResult, threshold_m: float = SETTLING_THRESHOLD_M) -> Optional[float]:
+def settling_time(result: SimulationResult, threshold_m: float = SETTLING_THRESHOLD_M) -> float | None:
     """First time after which the horizontal error stays below ``threshold_m`` (s), or None."""
     horizontal = np.linalg.norm(result.rel_position_true[:, :2], axis=1)
     outside = np.flatnonzero(horizontal >= threshold_m)
@@ -93,24 +91,24 @@ def settling_time(result: SimulationResult, threshold_m: float = SETTLING_THRESH
     return float(result.t[last + 1])
 
 
-def centroid_max_px(result: SimulationResult, start_s: Optional[float] = None) -> float:
+def centroid_max_px(result: SimulationResult, start_s: float | None = None) -> float:
     """Largest distance of the virtual centroid from the image centre in the window (px)."""
     return float(np.max(np.linalg.norm(result.centroid_px[window_mask(result, start_s)], axis=1)))
 
 
-def velocity_estimate_rms(result: SimulationResult, start_s: Optional[float] = None) -> float:
+def velocity_estimate_rms(result: SimulationResult, start_s: float | None = None) -> float:
     """RMS of |dv_est - dv_true| in the window (m/s)."""
     err = (result.rel_velocity_est - result.rel_velocity_true)[window_mask(result, start_s)]
     return float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
 
 
-def tracking_rms(result: SimulationResult, start_s: Optional[float] = None) -> float:
+def tracking_rms(result: SimulationResult, start_s: float | None = None) -> float:
     """RMS of the 3-D true position error (x, y, e_h) in the window (m)."""
     err = position_errors(result)[window_mask(result, start_s)]
     return float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
 
 
-def summary(result: SimulationResult, start_s: Optional[float] = None) -> dict[str, object]:
+def summary(result: SimulationResult, start_s: float | None = None) -> dict[str, object]:
     """The metrics of ``uavtrack run --json``."""
     scenario = result.scenario
     out: dict[str, object] = {

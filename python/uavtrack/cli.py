@@ -6,7 +6,8 @@ import argparse
 import json
 import math
 import sys
-from typing import Any, Optional, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 from uavtrack import __version__, _core, presets
 from uavtrack.analysis import summary
@@ -82,7 +83,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 label = "z (e_h)" if axis == "z" else axis
                 print(f"  {label:<8} {st['mean']:+10.4f} {st['amplitude']:10.4f} {st['accuracy']:10.4f}")
             settle = info["settling_time_s"]
-            print(f"settling time (|horizontal error| < 0.05 m): {'never' if settle is None else f'{settle:.2f} s'}")
+            print(
+                f"settling time (|horizontal error| < 0.05 m): {'never' if settle is None else f'{settle:.2f} s'}"
+            )
             print(f"centroid max distance from image centre: {info['centroid_max_px']:.2f} px")
             print(f"velocity estimate RMS error: {info['velocity_estimate_rms_mps']:.2e} m/s")
         for path in written:
@@ -143,7 +146,7 @@ def _cmd_gains(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     try:

@@ -8,7 +8,7 @@ units or pixels, as labelled.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -23,7 +23,7 @@ def _pyplot() -> Any:
 
     if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
         try:
-            import matplotlib.pyplot as plt  # noqa: F401
+            import matplotlib.pyplot as plt
         except ImportError:  # pragma: no cover - headless fallback
             matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -68,8 +68,14 @@ def plot_rotation(result: SimulationResult) -> Any:
     ax_a, ax_w = axes[:, 0]
     for i, name in enumerate(("roll", "pitch", "yaw")):
         (line,) = ax_a.plot(result.t, np.degrees(result.attitude[:, i]), label=name)
-        ax_a.plot(result.t, np.degrees(result.attitude_cmd[:, i]), "--", color=line.get_color(), lw=1,
-                  label=f"{name} cmd")
+        ax_a.plot(
+            result.t,
+            np.degrees(result.attitude_cmd[:, i]),
+            "--",
+            color=line.get_color(),
+            lw=1,
+            label=f"{name} cmd",
+        )
         ax_w.plot(result.t, np.degrees(result.body_rates[:, i]), label=f"$\\omega_{name[0]}$")
     ax_a.set_ylabel("attitude (deg)")
     ax_w.set_ylabel("body rates (deg/s)")
@@ -129,7 +135,7 @@ def plot_errors(results: Mapping[str, SimulationResult], title: str = "position 
     return fig
 
 
-def plot_imaging(results: Sequence[SimulationResult], labels: Optional[Sequence[str]] = None) -> Any:
+def plot_imaging(results: Sequence[SimulationResult], labels: Sequence[str] | None = None) -> Any:
     """Fig. 10/11: the target's outline on the virtual image at the end of each run, with the
     observation circle of radius r (eq. 10) around its centroid."""
     labels = list(labels) if labels is not None else [r.scenario.name for r in results]
@@ -142,9 +148,13 @@ def plot_imaging(results: Sequence[SimulationResult], labels: Optional[Sequence[
         centre = result.centroid_px[-1]
         theta = np.linspace(0, 2 * np.pi, 200)
         r = result.radius_px[-1]
-        ax.plot(centre[0] + r * np.cos(theta), centre[1] + r * np.sin(theta), "--", label=f"circle r = {r:.1f} px")
+        ax.plot(
+            centre[0] + r * np.cos(theta), centre[1] + r * np.sin(theta), "--", label=f"circle r = {r:.1f} px"
+        )
         ax.add_patch(
-            _pyplot().Rectangle((-s.width_px / 2, -s.height_px / 2), s.width_px, s.height_px, fill=False, color="gray")
+            _pyplot().Rectangle(
+                (-s.width_px / 2, -s.height_px / 2), s.width_px, s.height_px, fill=False, color="gray"
+            )
         )
         ax.set_xlim(-s.width_px / 2 - 5, s.width_px / 2 + 5)
         ax.set_ylim(s.height_px / 2 + 5, -s.height_px / 2 - 5)
@@ -176,7 +186,7 @@ def plot_trajectory_3d(result: SimulationResult, ax: Any = None) -> Any:
     return fig
 
 
-def scenario_figures(result: SimulationResult, baseline: Optional[SimulationResult] = None) -> dict[str, Any]:
+def scenario_figures(result: SimulationResult, baseline: SimulationResult | None = None) -> dict[str, Any]:
     """The figures of one run, named for saving: {"translation", "rotation", "centroid",
     "errors", and "trajectory_3d" for moving targets}. ``baseline`` (e.g. the PD run) is
     drawn beside ``result`` in the error plot."""

@@ -155,8 +155,7 @@ class Scenario:
             )
         if self.robust_loops not in ROBUST_LOOPS:
             raise ValueError(
-                f"robust_loops must be one of {', '.join(map(repr, ROBUST_LOOPS))}, "
-                f"got {self.robust_loops!r}"
+                f"robust_loops must be one of {', '.join(map(repr, ROBUST_LOOPS))}, got {self.robust_loops!r}"
             )
         _core.validate_config(self.to_config())
 
@@ -198,7 +197,9 @@ def _as_points(value: Any) -> tuple[tuple[float, ...], ...]:
     except TypeError:
         raise TypeError(f"target_points must be an (N, 3) sequence of points, got {value!r}") from None
     if any(len(p) != 3 for p in points):
-        raise ValueError(f"target_points must have shape (N, 3), got rows of lengths {[len(p) for p in points]}")
+        raise ValueError(
+            f"target_points must have shape (N, 3), got rows of lengths {[len(p) for p in points]}"
+        )
     return points
 
 

@@ -3,7 +3,7 @@ positions, reproduced beside the paper's numbers, with variants of the GS-PD con
 
 from __future__ import annotations
 
-from typing import Any, Optional
+from typing import Any
 
 from uavtrack import presets
 from uavtrack.analysis import steady_state
@@ -13,15 +13,27 @@ from uavtrack.simulation import simulate
 PAPER_TABLE2: dict[tuple[float, float, float], dict[str, dict[str, tuple[float, float, float]]]] = {
     (1.0, 0.8, -4.0): {
         "pd": {"x": (8.9e-4, 0.1475, 0.3209), "y": (-0.0051, 0.1360, 0.2985), "z": (-0.5211, 0.0164, 0.5495)},
-        "gs-pd": {"x": (3.7e-4, 0.0290, 0.0628), "y": (1.5e-4, 0.0345, 0.0731), "z": (-0.1323, 0.0082, 0.1484)},
+        "gs-pd": {
+            "x": (3.7e-4, 0.0290, 0.0628),
+            "y": (1.5e-4, 0.0345, 0.0731),
+            "z": (-0.1323, 0.0082, 0.1484),
+        },
     },
     (1.0, 2.0, -3.0): {
         "pd": {"x": (9.0e-4, 0.1475, 0.3209), "y": (-0.0051, 0.1360, 0.2984), "z": (-0.5212, 0.0165, 0.5495)},
-        "gs-pd": {"x": (3.7e-4, 0.0291, 0.0628), "y": (1.6e-4, 0.0345, 0.0731), "z": (-0.1324, 0.0083, 0.1485)},
+        "gs-pd": {
+            "x": (3.7e-4, 0.0291, 0.0628),
+            "y": (1.6e-4, 0.0345, 0.0731),
+            "z": (-0.1324, 0.0083, 0.1485),
+        },
     },
     (0.0, 0.8, -1.5): {
         "pd": {"x": (8.8e-4, 0.1475, 0.3208), "y": (-0.0052, 0.1360, 0.2985), "z": (-0.5211, 0.0164, 0.5494)},
-        "gs-pd": {"x": (3.7e-4, 0.0290, 0.0627), "y": (1.6e-4, 0.0345, 0.0731), "z": (-0.1322, 0.0082, 0.1483)},
+        "gs-pd": {
+            "x": (3.7e-4, 0.0290, 0.0627),
+            "y": (1.6e-4, 0.0345, 0.0731),
+            "z": (-0.1322, 0.0082, 0.1483),
+        },
     },
 }
 
@@ -34,7 +46,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
 """GS-PD configurations: the paper's (vector switching, robust term in both loops) and variants."""
 
 
-def table2(duration_s: float = 60.0, start_s: Optional[float] = None) -> list[dict[str, Any]]:
+def table2(duration_s: float = 60.0, start_s: float | None = None) -> list[dict[str, Any]]:
     """Rows of Table 2 for every variant, initial position, controller and axis.
 
     PD has no robust term, so it appears under the "paper" variant only. Paper columns are
@@ -50,7 +62,9 @@ def table2(duration_s: float = 60.0, start_s: Optional[float] = None) -> list[di
                 )
                 result = simulate(scenario)
                 if not result.ok:
-                    raise RuntimeError(f"Table 2 run {variant}/{initial}/{controller} failed: {result.message}")
+                    raise RuntimeError(
+                        f"Table 2 run {variant}/{initial}/{controller} failed: {result.message}"
+                    )
                 stats = steady_state(result, start_s)
                 for axis, st in stats.items():
                     paper = PAPER_TABLE2[initial][controller][axis] if variant == "paper" else (None,) * 3
@@ -74,7 +88,7 @@ def table2(duration_s: float = 60.0, start_s: Optional[float] = None) -> list[di
 def format_table(rows: list[dict[str, Any]]) -> str:
     """A plain-text table, ours beside the paper's."""
 
-    def num(x: Optional[float], signed: bool = True) -> str:
+    def num(x: float | None, signed: bool = True) -> str:
         if x is None:
             return "-"
         return f"{x:+.4f}" if signed else f"{x:.4f}"
