@@ -61,6 +61,7 @@ Status project_with_jacobians(const Camera& camera, const Vec2& px, Scalar roll,
 
 Status reproject_to_virtual(const Camera& camera, const Vec2& px, Scalar roll, Scalar pitch,
                             Vec2& v_px) noexcept {
+  if (!std::isfinite(roll) || !std::isfinite(pitch)) return Status::kNonFinite;
   Ray ray;
   const Status status = make_ray(camera, px, tilt_rotation(roll, pitch), ray);
   if (status != Status::kOk) return status;

@@ -41,6 +41,7 @@ from uavtrack._core import (
     yaw_rotation,
 )
 from uavtrack.analysis import steady_state
+from uavtrack.export import load
 from uavtrack.scenario import IRREGULAR, RECTANGLE, Scenario
 from uavtrack.simulation import SimulationResult, simulate
 
@@ -75,6 +76,7 @@ __all__ = [
     "euler_rates",
     "gains_from_convergence_rate",
     "interaction_matrix",
+    "load",
     "lyapunov_value",
     "measure",
     "measure_virtual",

@@ -41,6 +41,13 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=None, metavar="N", help="noise seed")
     run.add_argument("--json", action="store_true", help="print one JSON object")
     run.add_argument("--plot", metavar="DIR", default=None, help="write the scenario's figures as PNG to DIR")
+    run.add_argument("--animate", metavar="FILE", default=None, help="write the camera view as .gif or .mp4")
+    run.add_argument("--csv", metavar="FILE", default=None, help="write the time series as CSV")
+    run.add_argument("--save", metavar="FILE", default=None, help="write the result as NPZ (uavtrack.load)")
+
+    figs = sub.add_parser("figures", help="regenerate the paper's figures (Figs. 5-17) as PNG")
+    figs.add_argument("directory", metavar="DIR")
+    figs.add_argument("--dpi", type=int, default=100)
 
     t2 = sub.add_parser("table2", help="reproduce the paper's Table 2 beside the paper's values")
     t2.add_argument("--duration", type=float, default=60.0, metavar="S", help="seconds per run (default 60)")
@@ -70,6 +77,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     result = simulate(scenario)
     info = summary(result)
     written = _write_plots(result, args.plot) if args.plot is not None else []
+    if args.animate is not None:
+        from uavtrack.plotting import animate_camera
+
+        written.append(animate_camera(result, args.animate))
+    if args.csv is not None:
+        written.append(str(result.to_csv(args.csv)))
+    if args.save is not None:
+        written.append(str(result.save(args.save)))
     if args.json:
         print(json.dumps(_jsonable(info)))
     else:
@@ -154,6 +169,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_run(args)
         if args.command == "table2":
             return _cmd_table2(args)
+        if args.command == "figures":
+            from uavtrack.figures import generate
+
+            for path in generate(args.directory, dpi=args.dpi):
+                print(f"wrote {path}")
+            return 0
         return _cmd_gains(args)
     except (ValueError, TypeError) as exc:
         print(f"uavtrack: error: {exc}", file=sys.stderr)

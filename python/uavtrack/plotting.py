@@ -135,6 +135,27 @@ def plot_errors(results: Mapping[str, SimulationResult], title: str = "position 
     return fig
 
 
+def plot_controller_comparison(gs_pd: SimulationResult, pd: SimulationResult) -> Any:
+    """Fig. 8: the PD baseline's position and attitude time histories beside GS-PD's."""
+    fig, axes = _figure(2, 2, figsize=(12, 6.5), sharex=True, sharey="row")
+    for col, (label, result) in enumerate((("GS-PD", gs_pd), ("PD", pd))):
+        ax_p, ax_a = axes[0, col], axes[1, col]
+        for i, name in enumerate(AXIS_LABELS):
+            ax_p.plot(result.t, result.rel_position_true[:, i], label=f"$\\Delta {name}$")
+        for i, name in enumerate(("roll", "pitch", "yaw")):
+            ax_a.plot(result.t, np.degrees(result.attitude[:, i]), label=name)
+        ax_p.set_title(f"{label}: position error")
+        ax_a.set_title(f"{label}: attitude")
+        ax_a.set_xlabel("time (s)")
+        for ax in (ax_p, ax_a):
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize="small", ncol=3)
+    axes[0, 0].set_ylabel("UAV minus desired (m)")
+    axes[1, 0].set_ylabel("attitude (deg)")
+    fig.suptitle(f"{gs_pd.scenario.name}: GS-PD and the PD baseline (Fig. 8)")
+    return fig
+
+
 def plot_imaging(results: Sequence[SimulationResult], labels: Sequence[str] | None = None) -> Any:
     """Fig. 10/11: the target's outline on the virtual image at the end of each run, with the
     observation circle of radius r (eq. 10) around its centroid."""
@@ -184,6 +205,96 @@ def plot_trajectory_3d(result: SimulationResult, ax: Any = None) -> Any:
     ax.set_title(f"{_title(result)}: 3-D trajectories")
     ax.legend()
     return fig
+
+
+def animate_camera(
+    result: SimulationResult, path: str, fps: float = 15.0, speedup: float = 2.0, dpi: int = 80
+) -> str:
+    """Write an animation of the camera's view: the real image (left) and the virtual image
+    (right) with the features, their centroid and the observation circle. GIF through Pillow
+    (a matplotlib dependency); MP4 through the ffmpeg binary of ``imageio-ffmpeg`` (install
+    ``uavtrack[anim]``). ``speedup`` is simulated seconds per second of video."""
+    from pathlib import Path
+
+    plt = _pyplot()
+
+    if not (np.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps must be finite and > 0, got {fps}")
+    if not (np.isfinite(speedup) and speedup > 0):
+        raise ValueError(f"speedup must be finite and > 0, got {speedup}")
+    suffix = Path(path).suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"path must end in .gif or .mp4, got {path!r}")
+    s = result.scenario
+    step = max(1, round(speedup / (fps * (result.t[1] - result.t[0])))) if len(result.t) > 1 else 1
+    frames = list(range(0, len(result.t), step))
+
+    fig, (ax_real, ax_virt) = plt.subplots(1, 2, figsize=(9, 3.8))
+    for ax, title, (lo_u, lo_n) in (
+        (ax_real, "real image", (0.0, 0.0)),
+        (ax_virt, "virtual image (roll/pitch removed)", (-s.width_px / 2, -s.height_px / 2)),
+    ):
+        ax.add_patch(plt.Rectangle((lo_u, lo_n), s.width_px, s.height_px, fill=False, color="gray"))
+        ax.set_xlim(lo_u - 0.5 * s.width_px, lo_u + 1.5 * s.width_px)
+        ax.set_ylim(lo_n + 1.5 * s.height_px, lo_n - 0.5 * s.height_px)
+        ax.set_aspect("equal")
+        ax.set_xlabel("u (px)")
+        ax.set_ylabel("n (px)")
+        ax.set_title(title)
+    (real_pts,) = ax_real.plot([], [], "o-", color="C0")
+    (virt_pts,) = ax_virt.plot([], [], "o-", color="C0", label="features")
+    (centroid,) = ax_virt.plot([], [], "x", color="C3", ms=10, label="centroid")
+    (circle,) = ax_virt.plot([], [], "--", color="C2", label="observation circle")
+    ax_virt.plot(0, 0, "k+", ms=10)
+    ax_virt.legend(fontsize="x-small", loc="lower right")
+    fig.tight_layout(rect=(0, 0, 1, 0.92))  # once: a per-frame layout would dominate the cost
+    stamp = fig.text(0.5, 0.96, "", ha="center", va="center")
+    theta = np.linspace(0, 2 * np.pi, 100)
+
+    def draw(k: int) -> tuple[Any, ...]:
+        real = result.features_px[k]
+        virt = result.virtual_features_px[k]
+        real_pts.set_data(np.append(real[:, 0], real[0, 0]), np.append(real[:, 1], real[0, 1]))
+        virt_pts.set_data(np.append(virt[:, 0], virt[0, 0]), np.append(virt[:, 1], virt[0, 1]))
+        c, r = result.centroid_px[k], result.radius_px[k]
+        centroid.set_data([c[0]], [c[1]])
+        circle.set_data(c[0] + r * np.cos(theta), c[1] + r * np.sin(theta))
+        stamp.set_text(f"{_title(result)}   t = {result.t[k]:5.2f} s   h = {-result.position[k, 2]:.2f} m")
+        return real_pts, virt_pts, centroid, circle, stamp
+
+    # Blitting: the static axes are rendered once; each frame redraws only the moving artists.
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    fig.set_dpi(dpi)
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for k in frames:
+        canvas.restore_region(background)
+        for artist in draw(k):
+            fig.draw_artist(artist)
+        images.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
+    plt.close(fig)
+    if suffix == ".gif":
+        from PIL import Image
+
+        pil = [Image.fromarray(im).quantize(colors=64, method=Image.Quantize.MEDIANCUT) for im in images]
+        pil[0].save(path, save_all=True, append_images=pil[1:], duration=round(1000 / fps), loop=0)
+    else:
+        try:
+            import imageio_ffmpeg
+        except ImportError as exc:  # pragma: no cover - depends on the optional extra
+            raise RuntimeError("MP4 output needs imageio-ffmpeg: pip install 'uavtrack[anim]'") from exc
+        height, width = images[0].shape[:2]
+        writer = imageio_ffmpeg.write_frames(
+            path, (width, height), fps=fps, macro_block_size=1, pix_fmt_out="yuv420p", quality=7
+        )
+        writer.send(None)
+        for im in images:
+            writer.send(np.ascontiguousarray(im).tobytes())
+        writer.close()
+    return path
 
 
 def scenario_figures(result: SimulationResult, baseline: SimulationResult | None = None) -> dict[str, Any]:

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uavtrack import _core
+from uavtrack import _core, export
 from uavtrack.scenario import Scenario
 
 ARRAY_FIELDS: tuple[str, ...] = (
@@ -110,6 +111,18 @@ class SimulationResult:
             f"SimulationResult(scenario={self.scenario.name!r}, controller={self.scenario.controller!r}, "
             f"samples={len(self.t)}, status={self.status!r})"
         )
+
+    def save(self, path: str | Path) -> Path:
+        """Write to a compressed NPZ file; :func:`uavtrack.load` reads it back exactly."""
+        return export.save(self, path)
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write a flat CSV time-series table with a "name [unit]" header."""
+        return export.to_csv(self, path)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain Python types for JSON (NaN and inf become None)."""
+        return export.to_dict(self)
 
     @classmethod
     def _from_core(cls, raw: dict[str, Any], scenario: Scenario) -> SimulationResult:
