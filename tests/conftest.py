@@ -23,9 +23,7 @@ U0_PX = 80.0
 N0_PX = 60.0
 
 # Paper targets (SPEC section 7).
-RECTANGLE = np.array(
-    [[0.2, 0.25, 0.0], [-0.2, 0.25, 0.0], [-0.2, -0.25, 0.0], [0.2, -0.25, 0.0]]
-)
+RECTANGLE = np.array([[0.2, 0.25, 0.0], [-0.2, 0.25, 0.0], [-0.2, -0.25, 0.0], [0.2, -0.25, 0.0]])
 IRREGULAR = np.array(
     [
         [0.25, -0.05, 0.0],
@@ -85,11 +83,7 @@ def expm_so3(w, t: float) -> np.ndarray:
     K = skew(phi)
     if angle < 1e-12:
         return np.eye(3) + K + 0.5 * K @ K
-    return (
-        np.eye(3)
-        + math.sin(angle) / angle * K
-        + (1.0 - math.cos(angle)) / angle**2 * (K @ K)
-    )
+    return np.eye(3) + math.sin(angle) / angle * K + (1.0 - math.cos(angle)) / angle**2 * (K @ K)
 
 
 def attitude_at(R0: np.ndarray, omega_b, t: float) -> np.ndarray:

@@ -8,7 +8,6 @@ import re
 
 import numpy as np
 import pytest
-
 import uavtrack as ut
 
 RECT_PX = np.array([[101.3, 81.3], [58.7, 81.3], [58.7, 38.7], [101.3, 38.7]])
@@ -37,10 +36,8 @@ BAD_SHAPES_2 = [
         (lambda a: ut.virtual_feature_velocities(RECT_PX, a, LEVEL, LEVEL), "flow_px"),
         (lambda a: ut.estimate_relative_velocity(a, np.zeros((4, 2)), 2.0, 0.0, 0.0), "virtual_px"),
         (lambda a: ut.estimate_relative_velocity(RECT_PX, a, 2.0, 0.0, 0.0), "virtual_rate"),
-        (lambda a: ut.estimate_relative_velocity_from_image(a, RECT_PX, LEVEL, LEVEL, 2.0),
-         "features_px"),
-        (lambda a: ut.estimate_relative_velocity_from_image(RECT_PX, a, LEVEL, LEVEL, 2.0),
-         "flow_px"),
+        (lambda a: ut.estimate_relative_velocity_from_image(a, RECT_PX, LEVEL, LEVEL, 2.0), "features_px"),
+        (lambda a: ut.estimate_relative_velocity_from_image(RECT_PX, a, LEVEL, LEVEL, 2.0), "flow_px"),
         (lambda a: ut.interaction_matrix(a, 2.0), "virtual_px"),
     ],
 )
@@ -60,8 +57,7 @@ def test_pixel_arrays_must_be_n_by_2(call, name, bad, shape):
         (lambda a: ut.pixel_velocity(a, np.zeros((3, 3))), "points_C"),
         (lambda a: ut.pixel_velocity(POINTS_I + [0, 0, 1], a), "velocities_C"),
         (lambda a: ut.observe(a, (0.0, 0.0, -2.0), LEVEL), "points_I"),
-        (lambda a: ut.observe(POINTS_I, (0, 0, -2.0), LEVEL, point_velocities=a),
-         "point_velocities"),
+        (lambda a: ut.observe(POINTS_I, (0, 0, -2.0), LEVEL, point_velocities=a), "point_velocities"),
     ],
 )
 def test_point_arrays_must_be_n_by_3(call, name, bad, shape):
@@ -82,13 +78,10 @@ def test_point_arrays_must_be_n_by_3(call, name, bad, shape):
         (lambda a: ut.observe(POINTS_I, (0, 0, -2.0), LEVEL, body_rates=a), "body_rates"),
         (lambda a: ut.measure(RECT_PX, a, 2.0), "rpy"),
         (lambda a: ut.reproject_to_virtual(RECT_PX, a), "rpy"),
-        (lambda a: ut.estimate_relative_velocity_from_image(RECT_PX, RECT_PX, LEVEL, a, 2.0),
-         "body_rates"),
+        (lambda a: ut.estimate_relative_velocity_from_image(RECT_PX, RECT_PX, LEVEL, a, 2.0), "body_rates"),
     ],
 )
-@pytest.mark.parametrize(
-    ("bad", "shape"), [((0.0, 0.0), r"\(2,\)"), (np.zeros((3, 1)), r"\(3, 1\)")]
-)
+@pytest.mark.parametrize(("bad", "shape"), [((0.0, 0.0), r"\(2,\)"), (np.zeros((3, 1)), r"\(3, 1\)")])
 def test_vectors_must_have_three_entries(call, name, bad, shape):
     with pytest.raises(ValueError, match=rf"{name} must have shape \(3,\), got {shape}"):
         call(bad)
@@ -118,10 +111,8 @@ def test_pixel_must_have_two_entries():
         (lambda a: ut.reproject_to_virtual(a, LEVEL), "features_px"),
         (lambda a: ut.estimate_relative_velocity(a, np.zeros((4, 2)), 2.0, 0.0, 0.0), "virtual_px"),
         (lambda a: ut.estimate_relative_velocity(RECT_PX, a, 2.0, 0.0, 0.0), "virtual_rate"),
-        (lambda a: ut.estimate_relative_velocity_from_image(a, RECT_PX, LEVEL, LEVEL, 2.0),
-         "features_px"),
-        (lambda a: ut.estimate_relative_velocity_from_image(RECT_PX, a, LEVEL, LEVEL, 2.0),
-         "flow_px"),
+        (lambda a: ut.estimate_relative_velocity_from_image(a, RECT_PX, LEVEL, LEVEL, 2.0), "features_px"),
+        (lambda a: ut.estimate_relative_velocity_from_image(RECT_PX, a, LEVEL, LEVEL, 2.0), "flow_px"),
         (lambda a: ut.virtual_feature_velocities(RECT_PX, a, LEVEL, LEVEL), "flow_px"),
     ],
 )
@@ -243,16 +234,23 @@ def test_too_many_features():
 @pytest.mark.parametrize(
     ("call", "name", "ref_name"),
     [
-        (lambda: ut.estimate_relative_velocity(RECT_PX, RECT_PX[:3], 2.0, 0.0, 0.0),
-         "virtual_rate", "virtual_px"),
-        (lambda: ut.estimate_relative_velocity_from_image(RECT_PX, RECT_PX[:3], LEVEL, LEVEL, 2.0),
-         "flow_px", "features_px"),
-        (lambda: ut.virtual_feature_velocities(RECT_PX, RECT_PX[:3], LEVEL, LEVEL),
-         "flow_px", "features_px"),
-        (lambda: ut.observe(POINTS_I, (0, 0, -2.0), LEVEL, point_velocities=np.zeros((2, 3))),
-         "point_velocities", "points_I"),
-        (lambda: ut.pixel_velocity(POINTS_I + [0, 0, 1], np.zeros((4, 3))),
-         "velocities_C", "points_C"),
+        (
+            lambda: ut.estimate_relative_velocity(RECT_PX, RECT_PX[:3], 2.0, 0.0, 0.0),
+            "virtual_rate",
+            "virtual_px",
+        ),
+        (
+            lambda: ut.estimate_relative_velocity_from_image(RECT_PX, RECT_PX[:3], LEVEL, LEVEL, 2.0),
+            "flow_px",
+            "features_px",
+        ),
+        (lambda: ut.virtual_feature_velocities(RECT_PX, RECT_PX[:3], LEVEL, LEVEL), "flow_px", "features_px"),
+        (
+            lambda: ut.observe(POINTS_I, (0, 0, -2.0), LEVEL, point_velocities=np.zeros((2, 3))),
+            "point_velocities",
+            "points_I",
+        ),
+        (lambda: ut.pixel_velocity(POINTS_I + [0, 0, 1], np.zeros((4, 3))), "velocities_C", "points_C"),
     ],
 )
 def test_mismatched_row_counts(call, name, ref_name):
@@ -386,10 +384,13 @@ STEEP = (0.0, 1.4, 0.0)
     [
         (lambda: ut.reproject_to_virtual(ABOVE_HORIZON, STEEP), "features_px"),
         (lambda: ut.measure(ABOVE_HORIZON, STEEP, 2.0), "features_px"),
-        (lambda: ut.virtual_feature_velocities(ABOVE_HORIZON, np.zeros((3, 2)), STEEP, LEVEL),
-         "features_px"),
-        (lambda: ut.estimate_relative_velocity_from_image(ABOVE_HORIZON, np.zeros((3, 2)), STEEP,
-                                                          LEVEL, 2.0), "features_px"),
+        (lambda: ut.virtual_feature_velocities(ABOVE_HORIZON, np.zeros((3, 2)), STEEP, LEVEL), "features_px"),
+        (
+            lambda: ut.estimate_relative_velocity_from_image(
+                ABOVE_HORIZON, np.zeros((3, 2)), STEEP, LEVEL, 2.0
+            ),
+            "features_px",
+        ),
     ],
 )
 def test_reproject_above_horizon(call, name):
@@ -416,8 +417,9 @@ def test_reproject_above_horizon_roll():
     "call",
     [
         lambda: ut.virtual_feature_velocities(RECT_PX, RECT_PX, (0.0, math.pi / 2, 0.0), LEVEL),
-        lambda: ut.estimate_relative_velocity_from_image(RECT_PX, RECT_PX, (0.0, math.pi / 2, 0.0),
-                                                         LEVEL, 2.0),
+        lambda: ut.estimate_relative_velocity_from_image(
+            RECT_PX, RECT_PX, (0.0, math.pi / 2, 0.0), LEVEL, 2.0
+        ),
         lambda: ut.euler_rates((0.0, math.pi / 2, 0.0), LEVEL),
     ],
 )

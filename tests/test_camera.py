@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 import uavtrack as ut
 
 
@@ -17,9 +16,7 @@ def test_default_camera_is_the_papers():
 
 
 def test_project_matches_pinhole(rng, ref):
-    p_C = np.column_stack(
-        (rng.uniform(-2, 2, 12), rng.uniform(-2, 2, 12), rng.uniform(0.5, 10, 12))
-    )
+    p_C = np.column_stack((rng.uniform(-2, 2, 12), rng.uniform(-2, 2, 12), rng.uniform(0.5, 10, 12)))
     np.testing.assert_allclose(ut.project(p_C), ref.pinhole(p_C), rtol=1e-14, atol=1e-12)
 
 
@@ -76,9 +73,7 @@ def _fd_pixels(ref, points, point_velocities, xi, velocity, rpy, omega, dt):
     return (out[0] - out[1]) / (2 * dt)
 
 
-@pytest.mark.parametrize(
-    "motion", ["translation", "rotation", "moving_target", "combined"]
-)
+@pytest.mark.parametrize("motion", ["translation", "rotation", "moving_target", "combined"])
 def test_observe_flow_matches_finite_difference(motion, rng, ref):
     dt = 1e-6
     for _ in range(15):
@@ -88,10 +83,7 @@ def test_observe_flow_matches_finite_difference(motion, rng, ref):
         rpy = ref.random_rpy(rng, 0.4)
         v = rng.uniform(-2, 2, 3) if motion in ("translation", "combined") else np.zeros(3)
         omega = rng.uniform(-1.5, 1.5, 3) if motion in ("rotation", "combined") else np.zeros(3)
-        if motion in ("moving_target", "combined"):
-            pdot = rng.uniform(-1, 1, (n, 3))
-        else:
-            pdot = np.zeros((n, 3))
+        pdot = rng.uniform(-1, 1, (n, 3)) if motion in ("moving_target", "combined") else np.zeros((n, 3))
         m = ut.observe(target, xi, rpy, velocity=v, body_rates=omega, point_velocities=pdot)
         assert m.visible_count == n
         fd = _fd_pixels(ref, target, pdot, xi, v, rpy, omega, dt)
@@ -182,9 +174,7 @@ def test_fov_not_enforced_keeps_points_outside_image(ref):
 
 def test_paper_initial_position_target_outside_image():
     # SPEC 3: from [1, 2, -3] the paper's target is outside the 160 x 120 image.
-    rect = np.array(
-        [[0.2, 0.25, 0.0], [-0.2, 0.25, 0.0], [-0.2, -0.25, 0.0], [0.2, -0.25, 0.0]]
-    )
+    rect = np.array([[0.2, 0.25, 0.0], [-0.2, 0.25, 0.0], [-0.2, -0.25, 0.0], [0.2, -0.25, 0.0]])
     rpy = [0.0, 0.0, 0.2]
     seen = ut.observe(rect, [1.0, 2.0, -3.0], rpy, camera=ut.Camera(enforce_fov=True))
     assert seen.visible_count == 0

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 import uavtrack as ut
 
 N_RANDOM = 50
@@ -77,8 +76,7 @@ def test_euler_from_rotation_ranges(rng):
         # half turns with negative zeros where atan2 would give -pi
         (np.array([[-1.0, 0.0, 0.0], [-0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]), (0.0, 0.0, math.pi)),
         (np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, -0.0, -1.0]]), (math.pi, 0.0, 0.0)),
-        (np.array([[-1.0, 0.0, 0.0], [-0.0, 1.0, 0.0], [0.0, -0.0, -1.0]]),
-         (math.pi, 0.0, math.pi)),
+        (np.array([[-1.0, 0.0, 0.0], [-0.0, 1.0, 0.0], [0.0, -0.0, -1.0]]), (math.pi, 0.0, math.pi)),
     ],
 )
 def test_euler_from_rotation_half_turns_are_plus_pi(R, expected):
@@ -102,15 +100,12 @@ def test_yaw_times_tilt_is_full_rotation(rng, ref):
         Rtp = ut.tilt_rotation(roll, pitch)
         np.testing.assert_allclose(Rpsi, ref.rz(yaw), atol=1e-15)
         np.testing.assert_allclose(Rtp, ref.ry(pitch) @ ref.rx(roll), atol=1e-15)
-        np.testing.assert_allclose(
-            Rpsi @ Rtp, ut.rotation_from_euler((roll, pitch, yaw)), atol=1e-14
-        )
+        np.testing.assert_allclose(Rpsi @ Rtp, ut.rotation_from_euler((roll, pitch, yaw)), atol=1e-14)
 
 
 def test_euler_rate_matrix_matches_eq3(rng, ref):
     for rpy in _random_angles(rng, pitch_margin=0.1):
-        np.testing.assert_allclose(ut.euler_rate_matrix(rpy), ref.w_matrix(rpy), rtol=1e-13,
-                                   atol=1e-13)
+        np.testing.assert_allclose(ut.euler_rate_matrix(rpy), ref.w_matrix(rpy), rtol=1e-13, atol=1e-13)
 
 
 def test_euler_rates_match_finite_difference_of_integrated_attitude(rng, ref):
@@ -133,8 +128,7 @@ def test_body_rates_invert_euler_rates(rng):
     for rpy in _random_angles(rng, pitch_margin=0.05):
         omega = rng.normal(size=3)
         rates = ut.euler_rates(rpy, omega)
-        np.testing.assert_allclose(ut.body_rates_from_euler_rates(rpy, rates), omega,
-                                   rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(ut.body_rates_from_euler_rates(rpy, rates), omega, rtol=1e-10, atol=1e-10)
         # and the other way round
         rpy_rate = rng.normal(size=3)
         body = ut.body_rates_from_euler_rates(rpy, rpy_rate)

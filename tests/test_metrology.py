@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 import uavtrack as ut
 
 
@@ -27,7 +26,7 @@ def _measure_scene(target, xi, rpy, params=None):
 
 
 def test_paper_desired_height_constant(ref):
-    assert ref.PAPER_Z_D == pytest.approx(1.7048, abs=1e-4)
+    assert pytest.approx(1.7048, abs=1e-4) == ref.PAPER_Z_D
 
 
 @pytest.mark.parametrize(
@@ -121,8 +120,11 @@ def test_horizontal_error_is_true_offset(target_name, rng, ref):
 @pytest.mark.parametrize("target_name", ["RECTANGLE", "IRREGULAR", "random"])
 def test_radius_and_centroid(target_name, rng, ref):
     for _ in range(20):
-        target = (ref.random_flat_target(rng, int(rng.integers(3, 9)))
-                  if target_name == "random" else getattr(ref, target_name))
+        target = (
+            ref.random_flat_target(rng, int(rng.integers(3, 9)))
+            if target_name == "random"
+            else getattr(ref, target_name)
+        )
         xi, rpy = _random_pose_above(rng, ref, target)
         r = _measure_scene(target, xi, rpy)
         vp = ref.level_camera_image(target, xi, rpy[2])
@@ -154,8 +156,7 @@ def test_measure_virtual_matches_measure(rng, ref):
         r = _measure_scene(target, xi, rpy)
         np.testing.assert_allclose(rv.delta_xi, r.delta_xi, atol=1e-10)
         assert rv.desired_height_m == pytest.approx(r.desired_height_m, rel=1e-11)
-        np.testing.assert_allclose(rv.delta_xi[:2], xi[:2] - target[:, :2].mean(axis=0),
-                                   atol=1e-10)
+        np.testing.assert_allclose(rv.delta_xi[:2], xi[:2] - target[:, :2].mean(axis=0), atol=1e-10)
 
 
 def test_measure_virtual_hand_computed():
@@ -166,8 +167,7 @@ def test_measure_virtual_hand_computed():
     assert r.radius_px == pytest.approx(math.sqrt(200.0))
     np.testing.assert_allclose(r.rho_V, [2.0 * 20.0 / 213.0, 2.0 * -10.0 / 213.0, 2.0])
     # R_psi(90 deg) rho_xy = (-rho_y, rho_x); delta = minus that
-    np.testing.assert_allclose(r.delta_xi[:2], [-2.0 * 10.0 / 213.0, -2.0 * 20.0 / 213.0],
-                               atol=1e-15)
+    np.testing.assert_allclose(r.delta_xi[:2], [-2.0 * 10.0 / 213.0, -2.0 * 20.0 / 213.0], atol=1e-15)
     assert r.desired_height_m == pytest.approx(2.0 * math.sqrt(200.0) / 40.0)
     assert r.delta_xi[2] == pytest.approx(-(2.0 - 2.0 * math.sqrt(200.0) / 40.0))
 
@@ -190,5 +190,4 @@ def test_custom_camera_desired_height(rng, ref):
         r = ut.measure(m.px, rpy, -xi[2], camera=cam, params=params)
         expected = f * _max_radius_3d(ref.IRREGULAR) / (0.9 * 60.0)
         assert r.desired_height_m == pytest.approx(expected, rel=1e-10)
-        np.testing.assert_allclose(r.delta_xi[:2], xi[:2] - ref.IRREGULAR[:, :2].mean(axis=0),
-                                   atol=1e-10)
+        np.testing.assert_allclose(r.delta_xi[:2], xi[:2] - ref.IRREGULAR[:, :2].mean(axis=0), atol=1e-10)

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 import uavtrack as ut
 
 MOTIONS = ["translation", "yaw_rate", "roll_pitch_rates", "moving_target", "combined"]
@@ -16,9 +15,14 @@ def _motion(kind, rng, ref, n):
     """A random scene and a true motion of the given kind."""
     target = ref.random_flat_target(rng, n)
     xi = ref.random_position_above(rng, target, h_range=(1.2, 4.0))
-    rpy = ref.random_rpy(rng, 0.4) if kind in ("combined", "roll_pitch_rates") else (
-        np.array([0.0, 0.0, rng.uniform(-np.pi, np.pi)])
-        if kind != "translation" else ref.random_rpy(rng, 0.3)
+    rpy = (
+        ref.random_rpy(rng, 0.4)
+        if kind in ("combined", "roll_pitch_rates")
+        else (
+            np.array([0.0, 0.0, rng.uniform(-np.pi, np.pi)])
+            if kind != "translation"
+            else ref.random_rpy(rng, 0.3)
+        )
     )
     v = np.zeros(3)
     omega = np.zeros(3)
@@ -51,8 +55,7 @@ def test_exact_recovery_from_image(kind, rng, ref):
         m = _observe(target, xi, rpy, v, omega, v_t)
         est = ut.estimate_relative_velocity_from_image(m.px, m.px_rate, rpy, omega, -xi[2])
         np.testing.assert_allclose(est.delta_v, v - v_t, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(est.delta_v_V, ref.rz(rpy[2]).T @ (v - v_t), rtol=0,
-                                   atol=1e-9)
+        np.testing.assert_allclose(est.delta_v_V, ref.rz(rpy[2]).T @ (v - v_t), rtol=0, atol=1e-9)
         assert est.rank == 3
         assert math.isfinite(est.condition_number)
         assert est.condition_number >= 1.0
@@ -74,9 +77,10 @@ def test_exact_recovery_from_virtual_features(kind, rng, ref):
         vp = 213.0 * p_V[:, :2] / p_V[:, 2:3]
         vp_rate = 213.0 * (dp_V[:, :2] * p_V[:, 2:3] - p_V[:, :2] * dp_V[:, 2:3]) / p_V[:, 2:3] ** 2
         # sanity-check the analytic rate against a finite difference of the level image
-        fd = (ref.level_camera_image(target + v_t * dt, xi + v * dt, rpy[2] + yaw_rate * dt)
-              - ref.level_camera_image(target - v_t * dt, xi - v * dt, rpy[2] - yaw_rate * dt)
-              ) / (2 * dt)
+        fd = (
+            ref.level_camera_image(target + v_t * dt, xi + v * dt, rpy[2] + yaw_rate * dt)
+            - ref.level_camera_image(target - v_t * dt, xi - v * dt, rpy[2] - yaw_rate * dt)
+        ) / (2 * dt)
         np.testing.assert_allclose(vp_rate, fd, rtol=1e-6, atol=1e-5)
         est = ut.estimate_relative_velocity(vp, vp_rate, h, rpy[2], yaw_rate)
         np.testing.assert_allclose(est.delta_v, v - v_t, rtol=0, atol=1e-9)
@@ -93,8 +97,7 @@ def test_two_features_are_enough(rng, ref):
 
 def test_paper_hover_is_zero_velocity(ref):
     m = ut.observe(ref.RECTANGLE, [1.0, 0.8, -4.0], [0.0, 0.0, 0.2])
-    est = ut.estimate_relative_velocity_from_image(m.px, m.px_rate, [0.0, 0.0, 0.2],
-                                                   [0.0, 0.0, 0.0], 4.0)
+    est = ut.estimate_relative_velocity_from_image(m.px, m.px_rate, [0.0, 0.0, 0.2], [0.0, 0.0, 0.0], 4.0)
     np.testing.assert_allclose(est.delta_v, 0.0, atol=1e-12)
 
 
@@ -211,20 +214,24 @@ def test_noise_matches_linear_error_propagation(rng, ref):
         for j in range(2):
             d = np.zeros(2)
             d[j] = eps
-            jac = (ref.virtual_from_pixels(m.px[k] + d, rpy[0], rpy[1])
-                   - ref.virtual_from_pixels(m.px[k] - d, rpy[0], rpy[1])) / (2 * eps)
+            jac = (
+                ref.virtual_from_pixels(m.px[k] + d, rpy[0], rpy[1])
+                - ref.virtual_from_pixels(m.px[k] - d, rpy[0], rpy[1])
+            ) / (2 * eps)
             M[2 * k : 2 * k + 2, 2 * k + j] = jac[0]
     L_v, _ = ut.interaction_matrix(vp, h)
     P = np.linalg.pinv(L_v)
     cov_V = std**2 * P @ M @ M.T @ P.T
     Rpsi = ref.rz(rpy[2])
     predicted = np.sqrt(np.diag(Rpsi @ cov_V @ Rpsi.T))
-    errs = np.array([
-        ut.estimate_relative_velocity_from_image(
-            m.px, m.px_rate + rng.normal(scale=std, size=(4, 2)), rpy, np.zeros(3), h
-        ).delta_v
-        for _ in range(3000)
-    ])
+    errs = np.array(
+        [
+            ut.estimate_relative_velocity_from_image(
+                m.px, m.px_rate + rng.normal(scale=std, size=(4, 2)), rpy, np.zeros(3), h
+            ).delta_v
+            for _ in range(3000)
+        ]
+    )
     rms = np.sqrt(np.mean(errs**2, axis=0))
     np.testing.assert_allclose(rms, predicted, rtol=0.08)
     assert np.all(np.abs(errs.mean(axis=0)) < 4 * predicted / math.sqrt(3000))  # unbiased
@@ -284,10 +291,8 @@ def test_custom_camera_exact_recovery(rng, ref):
     for _ in range(10):
         target, xi, rpy, v, omega, v_t = _motion("combined", rng, ref, 5)
         pdot = np.tile(v_t, (5, 1))
-        m = ut.observe(target, xi, rpy, velocity=v, body_rates=omega, point_velocities=pdot,
-                       camera=cam)
-        est = ut.estimate_relative_velocity_from_image(m.px, m.px_rate, rpy, omega, -xi[2],
-                                                       camera=cam)
+        m = ut.observe(target, xi, rpy, velocity=v, body_rates=omega, point_velocities=pdot, camera=cam)
+        est = ut.estimate_relative_velocity_from_image(m.px, m.px_rate, rpy, omega, -xi[2], camera=cam)
         np.testing.assert_allclose(est.delta_v, v - v_t, atol=1e-9)
         L_v, _ = ut.interaction_matrix(ut.reproject_to_virtual(m.px, rpy, cam), -xi[2], cam)
         assert L_v[0, 0] == pytest.approx(-350.0 / -xi[2])

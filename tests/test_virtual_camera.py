@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 import uavtrack as ut
 
 
@@ -29,8 +28,7 @@ def test_reproject_matches_eq7(rng, ref):
 
 def test_reproject_level_is_centring():
     px = np.array([[80.0, 60.0], [0.0, 0.0], [160.0, 120.0], [12.5, 99.0]])
-    np.testing.assert_allclose(ut.reproject_to_virtual(px, (0.0, 0.0, 1.3)), px - [80.0, 60.0],
-                               atol=1e-12)
+    np.testing.assert_allclose(ut.reproject_to_virtual(px, (0.0, 0.0, 1.3)), px - [80.0, 60.0], atol=1e-12)
 
 
 def test_reproject_ignores_yaw(rng):
@@ -52,8 +50,14 @@ def test_virtual_features_invariant_to_roll_and_pitch(rng, ref):
             assert m.visible_count == len(target)
             views.append(ut.reproject_to_virtual(m.px, (roll, pitch, yaw)))
         # the real images differ ...
-        assert np.max(np.abs(ut.observe(target, xi, (0.3, 0.0, yaw)).px
-                             - ut.observe(target, xi, (0.0, 0.0, yaw)).px)) > 1.0
+        assert (
+            np.max(
+                np.abs(
+                    ut.observe(target, xi, (0.3, 0.0, yaw)).px - ut.observe(target, xi, (0.0, 0.0, yaw)).px
+                )
+            )
+            > 1.0
+        )
         # ... the virtual ones do not
         for v in views[1:]:
             np.testing.assert_allclose(v, views[0], rtol=1e-11, atol=1e-9)
@@ -65,8 +69,7 @@ def test_virtual_features_equal_level_yawed_camera(rng, ref):
         rpy = ref.random_rpy(rng, 0.4)
         m = ut.observe(target, xi, rpy)
         v = ut.reproject_to_virtual(m.px, rpy)
-        np.testing.assert_allclose(v, ref.level_camera_image(target, xi, rpy[2]), rtol=1e-11,
-                                   atol=1e-9)
+        np.testing.assert_allclose(v, ref.level_camera_image(target, xi, rpy[2]), rtol=1e-11, atol=1e-9)
 
 
 def test_virtual_features_of_independent_pixels(rng, ref):
@@ -75,9 +78,12 @@ def test_virtual_features_of_independent_pixels(rng, ref):
         target, xi = _scene(rng, ref)
         rpy = ref.random_rpy(rng, 0.4)
         px = ref.image_of(target, xi, rpy)
-        np.testing.assert_allclose(ut.reproject_to_virtual(px, rpy),
-                                   ref.level_camera_image(target, xi, rpy[2]),
-                                   rtol=1e-11, atol=1e-9)
+        np.testing.assert_allclose(
+            ut.reproject_to_virtual(px, rpy),
+            ref.level_camera_image(target, xi, rpy[2]),
+            rtol=1e-11,
+            atol=1e-9,
+        )
 
 
 def _rel_err(a, b):
@@ -184,8 +190,6 @@ def test_custom_camera_virtual_features(rng, ref):
         target, xi = _scene(rng, ref)
         rpy = ref.random_rpy(rng, 0.4)
         m = ut.observe(target, xi, rpy, camera=cam)
-        np.testing.assert_allclose(m.px, ref.image_of(target, xi, rpy, f, u0, n0), rtol=1e-12,
-                                   atol=1e-9)
+        np.testing.assert_allclose(m.px, ref.image_of(target, xi, rpy, f, u0, n0), rtol=1e-12, atol=1e-9)
         v = ut.reproject_to_virtual(m.px, rpy, cam)
-        np.testing.assert_allclose(v, ref.level_camera_image(target, xi, rpy[2], f), rtol=1e-11,
-                                   atol=1e-8)
+        np.testing.assert_allclose(v, ref.level_camera_image(target, xi, rpy[2], f), rtol=1e-11, atol=1e-8)

@@ -193,9 +193,14 @@ SimulationParams params_from(const py::dict& config) {
   }
   const Check check = p.validate();
   if (!check.ok()) {
-    std::string key = std::string(check.scope) + "." + check.field;
+    // Map the C++ (scope, field) back to the Python key; keep an index suffix such as "[1]".
+    const std::string field(check.field);
+    const std::size_t bracket = field.find('[');
+    const std::string base = field.substr(0, bracket);
+    const std::string index = bracket == std::string::npos ? "" : field.substr(bracket);
+    std::string key = std::string(check.scope) + (check.scope[0] ? "." : "") + field;
     for (const Field& f : fields()) {
-      if (std::string(f.scope) == check.scope && std::string(f.name) == check.field) key = f.key;
+      if (std::string(f.scope) == check.scope && base == f.name) key = std::string(f.key) + index;
     }
     throw py::value_error(key + " must be " + check.requirement + ", got " + format_value(check.value));
   }

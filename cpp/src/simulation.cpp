@@ -195,6 +195,11 @@ void simulate(const SimulationParams& p, Trajectory& out) {
       if (status != Status::kOk) break;
     }
 
+    // The run starts airborne: the rotors are spun up to the first command.
+    if (k == 0 && p.actuator.model == ActuatorModel::kRotors) {
+      rotor_speeds = mix(p.actuator.rotors, command.thrust_N, torque.torque_Nm);
+    }
+
     // (4) record.
     if (k % rec_div == 0) {
       out.t.push_back(static_cast<double>(t));
@@ -244,8 +249,7 @@ void simulate(const SimulationParams& p, Trajectory& out) {
     Scalar thrust = command.thrust_N;
     Vec3 tau = torque.torque_Nm;
     if (p.actuator.model == ActuatorModel::kRotors) {
-      rotor_speeds = motor_lag_step(p.actuator.rotors, rotor_speeds,
-                                    mix(p.actuator.rotors, thrust, tau), dt);
+      rotor_speeds = motor_lag_step(p.actuator.rotors, rotor_speeds, mix(p.actuator.rotors, thrust, tau), dt);
       rotor_wrench(p.actuator.rotors, rotor_speeds, thrust, tau);
     }
     status = rk4_step(p.vehicle, p.disturbance, t, dt, thrust, tau, x);
