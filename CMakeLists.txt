@@ -4,8 +4,35 @@ project(uavtrack VERSION 0.1.0 LANGUAGES CXX)
 # ---------------------------------------------------------------------------
 # Options
 # ---------------------------------------------------------------------------
+# Top level (not pulled in by add_subdirectory) and not a scikit-build wheel build (which sets
+# SKBUILD): the defaults of the developer options below. Computed, not PROJECT_IS_TOP_LEVEL,
+# which needs CMake 3.21.
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(_uavtrack_top_level ON)
+else()
+  set(_uavtrack_top_level OFF)
+endif()
+if(_uavtrack_top_level AND NOT SKBUILD)
+  set(_uavtrack_developer ON)
+else()
+  set(_uavtrack_developer OFF)
+endif()
+if(SKBUILD)
+  set(_uavtrack_install_default OFF)
+else()
+  set(_uavtrack_install_default ON)
+endif()
+
 option(UAVTRACK_BUILD_PYTHON "Build the pybind11 extension module (_core)" OFF)
-option(UAVTRACK_BUILD_TESTS "Build the C++ unit tests (GoogleTest, from the system)" ${PROJECT_IS_TOP_LEVEL})
+option(UAVTRACK_BUILD_BENCHMARKS "Build the C++ benchmarks in bench/ (Google Benchmark, from the system)" OFF)
+option(UAVTRACK_BUILD_FLOAT "Also build uavtrack_f32, the core in single precision" ${UAVTRACK_BUILD_BENCHMARKS})
+option(UAVTRACK_LTO "Link-time optimisation of the library (where the compiler supports it)" ON)
+option(UAVTRACK_BUILD_TESTS "Build the C++ unit tests (GoogleTest, from the system)" ${_uavtrack_top_level})
+option(UAVTRACK_BUILD_EXAMPLES "Build the C++ examples and run them (and the install test) with ctest"
+       ${_uavtrack_developer})
+# The Python wheel ships only the extension module: no headers, static library or CMake package.
+option(UAVTRACK_INSTALL "Install the headers, the static library and the CMake package (uavtrackConfig.cmake)"
+       ${_uavtrack_install_default})
 option(UAVTRACK_MARCH_NATIVE "Compile with -march=native (flight builds; off for portable wheels)" OFF)
 set(UAVTRACK_MAX_FEATURES 16 CACHE STRING "Compile-time maximum number of image features")
 
@@ -49,13 +76,22 @@ if(NOT Eigen3_FOUND)
 endif()
 message(STATUS "uavtrack: Eigen ${Eigen3_VERSION} from ${Eigen3_DIR}")
 
+include(GNUInstallDirs)
 add_subdirectory(cpp)
 
 if(UAVTRACK_BUILD_PYTHON)
   add_subdirectory(cpp/bindings)
 endif()
 
-if(UAVTRACK_BUILD_TESTS)
+if(UAVTRACK_BUILD_TESTS OR UAVTRACK_BUILD_EXAMPLES)
   enable_testing()
+endif()
+if(UAVTRACK_BUILD_TESTS)
   add_subdirectory(cpp/tests)
+endif()
+if(UAVTRACK_BUILD_EXAMPLES)
+  add_subdirectory(cpp/examples)
+endif()
+if(UAVTRACK_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
 endif()

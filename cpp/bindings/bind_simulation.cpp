@@ -7,6 +7,8 @@
 
 #include <pybind11/stl.h>
 
+#include "uavtrack/batch.hpp"
+
 #include <functional>
 #include <memory>
 #include <vector>
@@ -345,6 +347,43 @@ void bind_simulation(py::module_& m) {
         py::arg("config"), py::arg("stream") = 0,
         "Run one closed-loop simulation entirely in C++ (the GIL is released while it runs). "
         "Returns a dict of NumPy arrays, first axis time.");
+
+  m.def("simulate_batch",
+        [](const py::list& configs, int threads, const py::object& streams) {
+          if (!streams.is_none() && py::len(streams) != configs.size()) {
+            throw py::value_error("streams must have one entry per config (" + std::to_string(configs.size()) +
+                                  "), got " + std::to_string(py::len(streams)));
+          }
+          std::vector<SimulationParams> runs;
+          runs.reserve(configs.size());
+          for (std::size_t i = 0; i < configs.size(); ++i) {
+            const std::string where = "configs[" + std::to_string(i) + "]: ";
+            try {
+              runs.push_back(params_from(configs[i].cast<py::dict>()));
+            } catch (const py::type_error& e) {
+              throw py::type_error(where + e.what());
+            } catch (const py::value_error& e) {
+              throw py::value_error(where + e.what());
+            } catch (const py::cast_error&) {
+              throw py::type_error(where + "must be a dict (Scenario.to_config())");
+            }
+            runs.back().stream =
+                streams.is_none() ? static_cast<std::uint64_t>(i) : py::list(streams)[i].cast<std::uint64_t>();
+          }
+          std::vector<Trajectory> out;
+          {
+            py::gil_scoped_release release;
+            simulate_batch(runs, out, threads);
+          }
+          py::list results;
+          for (Trajectory& tr : out) results.append(trajectory_to_python(std::move(tr)));
+          return results;
+        },
+        py::arg("configs"), py::arg("threads") = 0, py::arg("streams") = py::none(),
+        "Run independent simulations on `threads` C++ threads (0: all cores) with the GIL "
+        "released. Run i draws its noise from (seed, streams[i]) (default: i), so results do "
+        "not depend on the thread count.");
+  m.def("hardware_threads", &hardware_threads, "Number of hardware threads.");
 
   py::class_<PyController>(m, "Controller", "The step-by-step controller (outer and attitude loops).")
       .def(py::init<const py::dict&>(), py::arg("config"))

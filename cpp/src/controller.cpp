@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "kernels.hpp"
 #include "uavtrack/frames.hpp"
 #include "uavtrack/virtual_camera.hpp"
 
@@ -24,18 +25,21 @@ Status outer_loop_step(const ControllerParams& params, const VisionInput& input,
   if (input.features_px.rows() < 3) return Status::kTooFewFeatures;
   if (!std::isfinite(input.height_m)) return Status::kNonFinite;
   if (!(input.height_m > 0)) return Status::kInvalidArgument;
+  Vec3 rpy_rate;
+  Status status = euler_rates(input.rpy, input.omega_B, rpy_rate);
+  if (status != Status::kOk) return status;
   Points2 v_px;
   int bad = -1;
-  Status status = virtual_feature_velocities(params.camera, input.features_px, input.flow_px,
-                                             input.rpy, input.omega_B, v_px, out.virtual_rate_px,
-                                             &bad);
+  status = virtual_feature_velocities_from_euler_rates(
+      params.camera, input.features_px, input.flow_px, input.rpy.x(), input.rpy.y(), rpy_rate.x(),
+      rpy_rate.y(), v_px, out.virtual_rate_px, &bad);
   if (status != Status::kOk) return status;
-  status = measure_virtual(params.camera, params.metrology, v_px, input.height_m, input.rpy.z(),
-                           out.metrology);
+  const Scalar cos_yaw = std::cos(input.rpy.z()), sin_yaw = std::sin(input.rpy.z());
+  status = detail::metrology_kernel(params.camera, params.metrology, v_px, input.height_m, cos_yaw,
+                                    sin_yaw, out.metrology);
   if (status != Status::kOk) return status;
-  const Scalar yaw_rate = euler_rate_matrix(input.rpy).row(2).dot(input.omega_B);
-  status = estimate_relative_velocity(params.camera, params.estimator, v_px, out.virtual_rate_px,
-                                      input.height_m, input.rpy.z(), yaw_rate, out.velocity);
+  status = detail::velocity_kernel(params.camera, params.estimator, v_px, out.virtual_rate_px,
+                                   input.height_m, cos_yaw, sin_yaw, rpy_rate.z(), out.velocity);
   if (status != Status::kOk) return status;
   return position_loop(params.position, out.metrology.delta_xi_I, out.velocity.delta_v_I,
                        out.command);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "kernels.hpp"
 #include "uavtrack/virtual_camera.hpp"
 
 namespace uavtrack {
@@ -47,13 +48,8 @@ Scalar desired_height(Scalar height_m, Scalar radius_px, const MetrologyParams& 
 
 namespace {
 
-// Smaller over larger principal standard deviation of the feature scatter (0 when collinear).
-Scalar spread_ratio(const Points2& v_px, const Vec2& centroid_px) noexcept {
-  Mat2 scatter = Mat2::Zero();
-  for (Eigen::Index k = 0; k < v_px.rows(); ++k) {
-    const Vec2 d = v_px.row(k).transpose() - centroid_px;
-    scatter += d * d.transpose();
-  }
+// Smaller over larger principal standard deviation of a 2 x 2 feature scatter (0 when collinear).
+Scalar spread_ratio(const Mat2& scatter) noexcept {
   const Scalar half_trace = Scalar(0.5) * scatter.trace();
   const Scalar det = scatter(0, 0) * scatter(1, 1) - scatter(0, 1) * scatter(1, 0);
   const Scalar disc = std::sqrt(std::max(half_trace * half_trace - det, Scalar(0)));
@@ -69,29 +65,50 @@ Status measure_virtual(const Camera& camera, const MetrologyParams& params, cons
                        Scalar height_m, Scalar yaw, Metrology& out) noexcept {
   out.bad_index = -1;
   if (!camera.validate().ok() || !params.validate().ok()) return Status::kInvalidArgument;
-  if (v_px.rows() < 3) return Status::kTooFewFeatures;
-  if (!std::isfinite(height_m) || !std::isfinite(yaw)) return Status::kNonFinite;
+  if (!std::isfinite(yaw)) return Status::kNonFinite;
+  return detail::metrology_kernel(camera, params, v_px, height_m, std::cos(yaw), std::sin(yaw), out);
+}
+
+namespace detail {
+
+Status metrology_kernel(const Camera& camera, const MetrologyParams& params, const Points2& v_px,
+                        Scalar height_m, Scalar cos_yaw, Scalar sin_yaw, Metrology& out) noexcept {
+  out.bad_index = -1;
+  const Eigen::Index n = v_px.rows();
+  if (n < 3) return Status::kTooFewFeatures;
+  if (!std::isfinite(height_m)) return Status::kNonFinite;
   if (!(height_m > 0)) return Status::kInvalidArgument;
-  for (Eigen::Index k = 0; k < v_px.rows(); ++k) {
+  Vec2 sum = Vec2::Zero();
+  for (Eigen::Index k = 0; k < n; ++k) {
     if (!v_px.row(k).allFinite()) {
       out.bad_index = static_cast<int>(k);
       return Status::kNonFinite;
     }
+    sum += v_px.row(k).transpose();
   }
   out.virtual_px = v_px;
-  out.centroid_px = feature_centroid(v_px);
-  if (!(spread_ratio(v_px, out.centroid_px) > params.collinearity_tol)) {
-    return Status::kCollinearFeatures;
+  out.centroid_px = sum / static_cast<Scalar>(n);
+  // One pass for the scatter (collinearity) and the radius (10).
+  Mat2 scatter = Mat2::Zero();
+  Scalar radius_sq = 0;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Vec2 d = v_px.row(k).transpose() - out.centroid_px;
+    scatter += d * d.transpose();
+    radius_sq = std::max(radius_sq, d.squaredNorm());
   }
-  out.radius_px = observation_radius(v_px, out.centroid_px);
+  if (!(spread_ratio(scatter) > params.collinearity_tol)) return Status::kCollinearFeatures;
+  out.radius_px = std::sqrt(radius_sq);
   out.rho_V = relative_position_virtual(camera, out.centroid_px, height_m);
   out.desired_height_m = params.height_mode == HeightMode::kObservationCircle
                              ? desired_height(height_m, out.radius_px, params)
                              : params.height_setpoint_m;
   out.height_error_m = height_m - out.desired_height_m;
-  out.delta_xi_I << horizontal_error_inertial(out.rho_V, yaw), -out.height_error_m;
+  out.delta_xi_I << -(cos_yaw * out.rho_V.x() - sin_yaw * out.rho_V.y()),
+      -(sin_yaw * out.rho_V.x() + cos_yaw * out.rho_V.y()), -out.height_error_m;
   return Status::kOk;
 }
+
+}  // namespace detail
 
 Status measure(const Camera& camera, const MetrologyParams& params, const Points2& px,
                const Vec3& rpy, Scalar height_m, Metrology& out) noexcept {

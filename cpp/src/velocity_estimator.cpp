@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "kernels.hpp"
 #include "uavtrack/frames.hpp"
 #include "uavtrack/virtual_camera.hpp"
 
@@ -30,10 +31,22 @@ Status estimate_relative_velocity(const Camera& camera, const VelocityEstimatorP
                                   VelocityEstimate& out) noexcept {
   out.bad_index = -1;
   if (!camera.validate().ok() || !params.validate().ok()) return Status::kInvalidArgument;
+  if (!std::isfinite(yaw)) return Status::kNonFinite;
+  return detail::velocity_kernel(camera, params, v_px, v_px_rate, height_m, std::cos(yaw),
+                                 std::sin(yaw), yaw_rate, out);
+}
+
+namespace detail {
+
+Status velocity_kernel(const Camera& camera, const VelocityEstimatorParams& params,
+                       const Points2& v_px, const Points2& v_px_rate, Scalar height_m,
+                       Scalar cos_yaw, Scalar sin_yaw, Scalar yaw_rate,
+                       VelocityEstimate& out) noexcept {
+  out.bad_index = -1;
   const Eigen::Index n = v_px.rows();
   if (v_px_rate.rows() != n) return Status::kInvalidArgument;
   if (n < 2) return Status::kTooFewFeatures;
-  if (!std::isfinite(height_m) || !std::isfinite(yaw) || !std::isfinite(yaw_rate)) {
+  if (!std::isfinite(height_m) || !std::isfinite(yaw_rate)) {
     return Status::kNonFinite;
   }
   if (!(height_m > 0)) return Status::kInvalidArgument;
@@ -88,11 +101,12 @@ Status estimate_relative_velocity(const Camera& camera, const VelocityEstimatorP
   const Vec2 offset = b_mean - slope * vp_mean;        // a = -(f/h) dv_xy
   out.delta_v_V = Vec3(-offset.x() * height_m / camera.focal_px,
                        -offset.y() * height_m / camera.focal_px, slope * height_m);
-  const Scalar cy = std::cos(yaw), sy = std::sin(yaw);
-  out.delta_v_I = Vec3(cy * out.delta_v_V.x() - sy * out.delta_v_V.y(),
-                       sy * out.delta_v_V.x() + cy * out.delta_v_V.y(), out.delta_v_V.z());
+  out.delta_v_I = Vec3(cos_yaw * out.delta_v_V.x() - sin_yaw * out.delta_v_V.y(),
+                       sin_yaw * out.delta_v_V.x() + cos_yaw * out.delta_v_V.y(), out.delta_v_V.z());
   return Status::kOk;
 }
+
+}  // namespace detail
 
 Status estimate_relative_velocity_from_image(const Camera& camera,
                                              const VelocityEstimatorParams& params,

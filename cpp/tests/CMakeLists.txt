@@ -13,6 +13,7 @@ add_executable(uavtrack_tests
   test_virtual_camera.cpp
   test_metrology.cpp
   test_velocity_estimator.cpp
+  test_simulation.cpp
 )
 target_link_libraries(uavtrack_tests PRIVATE uavtrack::uavtrack GTest::gtest_main)
 target_compile_options(uavtrack_tests PRIVATE ${_uavtrack_test_warnings})

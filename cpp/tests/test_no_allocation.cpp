@@ -167,6 +167,15 @@ struct Workspace {
   Points2 px, px_rate, v_px, v_px_b, v_px_rate;
   Metrology metrology;
   VelocityEstimate velocity, velocity_from_image;
+  // The flight-software step: outer loop (metrology + estimator + position loop) and the
+  // attitude loop, then one RK4 plant step.
+  ControllerParams controller;
+  VisionInput vision;
+  OuterLoopResult outer;
+  TorqueCommand torque;
+  VehicleParams vehicle;
+  DisturbanceParams disturbance;
+  RigidBodyState plant;
 };
 
 constexpr Scalar kTargetVx = 0.4, kTargetVy = -0.15;
@@ -206,6 +215,18 @@ bool step(Workspace& w) {
   ok = ok && estimate_relative_velocity_from_image(w.camera, w.velocity_params, w.px, w.px_rate,
                                                    w.pose.rpy, w.pose.omega_B, h,
                                                    w.velocity_from_image) == Status::kOk;
+  w.vision.features_px = w.px;
+  w.vision.flow_px = w.px_rate;
+  w.vision.rpy = w.pose.rpy;
+  w.vision.omega_B = w.pose.omega_B;
+  w.vision.height_m = h;
+  ok = ok && outer_loop_step(w.controller, w.vision, w.outer) == Status::kOk;
+  ok = ok && attitude_step(w.controller, w.pose.rpy, w.pose.omega_B, w.outer.command, w.torque) ==
+                 Status::kOk;
+  ok = ok && w.outer.command.thrust_N > 0 && w.torque.torque_Nm.allFinite();
+  w.plant = RigidBodyState{w.pose.position_I, w.pose.velocity_I, w.pose.rpy, w.pose.omega_B};
+  ok = ok && rk4_step(w.vehicle, w.disturbance, Scalar(0), Scalar(1e-3), w.outer.command.thrust_N,
+                      w.torque.torque_Nm, w.plant) == Status::kOk;
   if (!ok) return false;
   // Physics: UAV minus target centroid, UAV minus target velocity (noise free: exact).
   const Vec3 centroid = w.target.colwise().mean().transpose();
@@ -214,6 +235,8 @@ bool step(Workspace& w) {
              1e-9 &&
          (w.velocity.delta_v_I - true_dv).norm() < 1e-9 &&
          (w.velocity_from_image.delta_v_I - true_dv).norm() < 1e-9 &&
+         (w.outer.velocity.delta_v_I - true_dv).norm() < 1e-9 &&
+         (w.outer.metrology.delta_xi_I - w.metrology.delta_xi_I).norm() < 1e-12 &&
          (w.v_px - w.v_px_b).cwiseAbs().maxCoeff() < 1e-9;
 }
 
@@ -224,6 +247,7 @@ int main() {
 
   Workspace w;
   w.camera.enforce_fov = true;  // a realistic preset
+  w.controller.camera = w.camera;
   w.target0.resize(6, 3);
   w.target0 << 0.25, -0.05, 0, 0.10, 0.20, 0, -0.20, 0.15, 0, -0.25, -0.10, 0, -0.10, -0.20, 0,
       0.15, -0.15, 0;

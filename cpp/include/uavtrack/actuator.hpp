@@ -15,11 +15,13 @@
 
 namespace uavtrack {
 
+/// Which actuator the simulation uses between the commands and the plant.
 enum class ActuatorModel : int {
   kIdeal = 0,  ///< commanded thrust and torques act directly (the paper)
   kRotors = 1, ///< rotor model (4): mixer, saturation, motor lag
 };
 
+/// Rotor model of eq. (4) (defaults: see the file comment).
 struct RotorParams {
   Scalar thrust_coeff = Scalar(1.0e-5);     ///< b (N s^2 / rad^2)
   Scalar drag_coeff = Scalar(1.6e-7);       ///< d (N m s^2 / rad^2)
@@ -30,15 +32,17 @@ struct RotorParams {
   [[nodiscard]] Check validate() const noexcept;
 };
 
+/// Actuator of the simulation (SimulationParams::actuator).
 struct ActuatorParams {
-  ActuatorModel model = ActuatorModel::kIdeal;
-  RotorParams rotors{};
+  ActuatorModel model = ActuatorModel::kIdeal;  ///< kIdeal: the paper's
+  RotorParams rotors{};                         ///< used with kRotors
 
   [[nodiscard]] Check validate() const noexcept;
 };
 
-/// Rotor speeds (rad/s) that realise thrust u1 (N) and torques tau (N m), each clamped to
-/// [0, max_speed]: the inverse of eq. (4) followed by saturation.
+/// Rotor speeds (rad/s, rotors 1-4 as above) that realise thrust u1 (N) and body torques tau
+/// (FRD, N m), each clamped to [0, max_speed]: the inverse of eq. (4) followed by saturation.
+/// A speed at 0 or at max_speed_rad_s means the wrench could not be realised exactly.
 Vec4 mix(const RotorParams& rotors, Scalar thrust_N, const Vec3& torque_Nm) noexcept;
 
 /// Thrust (N) and torques (N m) produced by rotor speeds (rad/s), eq. (4).

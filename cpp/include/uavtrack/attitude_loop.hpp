@@ -17,9 +17,9 @@ namespace uavtrack {
 
 /// Attitude-loop parameters. Defaults: the paper's Table 1 (SPEC section 7).
 struct AttitudeLoopParams {
-  Scalar k_P = 8;
-  Scalar k_D = 4;
-  Scalar epsilon = Scalar(0.3);
+  Scalar k_P = 8;                ///< k'_P: weight of dPhi in s' (45), > 0
+  Scalar k_D = 4;                ///< k'_D: weight of d(omega) in s' (45), > 0
+  Scalar epsilon = Scalar(0.3);  ///< eps': boundary-layer width of n(eps', s') (units of s'), > 0
   Scalar k_eps = 1;  ///< bounding scalar of condition (49); used by check_gains() only
   Vec3 K_P = Vec3(10, 10, 10);  ///< diagonal (1/s^2)
   Vec3 K_D = Vec3(5, 5, 5);     ///< diagonal (1/s)
@@ -33,14 +33,16 @@ struct AttitudeLoopParams {
   [[nodiscard]] Check validate() const noexcept;
 };
 
+/// What the attitude loop commands, plus its internals for logging.
 struct TorqueCommand {
-  Vec3 torque_Nm = Vec3::Zero();
+  Vec3 torque_Nm = Vec3::Zero(); ///< tau = (u2, u3, u4), FRD body frame (N m), after max_torque_Nm
   Vec3 s = Vec3::Zero();         ///< s' of eq. (45)
   bool inside_boundary = false;  ///< |s'| < eps'
 };
 
-/// One evaluation of the attitude loop for attitude rpy (rad), body rates omega_B (rad/s) and
-/// the commanded attitude (rad). Returns kNonFinite on NaN/inf input (command untouched).
+/// One evaluation of the attitude loop (44)-(45) for attitude rpy (ZYX Euler, rad), body rates
+/// omega_B (FRD, rad/s) and the commanded attitude rpy_cmd (rad). Parameters are assumed valid
+/// (AttitudeLoopParams::validate()). Returns kOk, or kNonFinite on NaN/inf input (out untouched).
 Status attitude_loop(const AttitudeLoopParams& params, const Vec3& rpy, const Vec3& omega_B,
                      const Vec3& rpy_cmd, TorqueCommand& out) noexcept;
 

@@ -22,7 +22,8 @@ struct Camera {
   [[nodiscard]] Check validate() const noexcept;
 };
 
-/// Camera coordinates of an inertial point, eq. (5): p_C = R_IB^T (P_I - xi_I).
+/// Camera coordinates (m) of an inertial point P_I (NED, m) seen from a camera at xi_I (NED, m)
+/// with attitude R_IB, eq. (5): p_C = R_IB^T (P_I - xi_I).
 Vec3 camera_point(const Vec3& P_I, const Vec3& xi_I, const Mat3& R_IB) noexcept;
 
 /// Velocity of p_C for a camera at xi_I moving with v_I and rotating with omega_B (rad/s,
@@ -41,7 +42,7 @@ Vec2 pixel_velocity(const Camera& camera, const Vec3& p_C, const Vec3& pdot_C) n
 /// Jacobian d(px)/d(p_C) of eq. (6) (2 x 3, px/m). Requires p_C.z() > 0.
 Mat23 projection_jacobian(const Camera& camera, const Vec3& p_C) noexcept;
 
-/// Whether a pixel lies inside the image [0, width] x [0, height].
+/// Whether a pixel (px) lies inside the image [0, width] x [0, height].
 bool in_image(const Camera& camera, const Vec2& px) noexcept;
 
 /// Kinematic state of the camera (= body) needed to image a scene.

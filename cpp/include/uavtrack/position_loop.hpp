@@ -20,8 +20,8 @@ namespace uavtrack {
 
 /// Position-loop parameters. Defaults: the paper's Table 1 (SPEC section 7).
 struct PositionLoopParams {
-  Scalar k_P = 1;                 ///< s = k_P dxi + k_D dv (1/s^2 scale)
-  Scalar k_D = Scalar(1.44);
+  Scalar k_P = 1;                 ///< weight of dxi in s = k_P dxi + k_D dv (23) (1/s^2 scale), > 0
+  Scalar k_D = Scalar(1.44);      ///< weight of dv in s (23), > 0
   Scalar epsilon = Scalar(0.1);   ///< boundary-layer width of n(eps, s)
   Scalar k_eps = Scalar(0.3);     ///< bounding scalar of condition (26); used by check_gains() only
   Vec3 K_P = Vec3(Scalar(1.2), Scalar(1.2), Scalar(1.3));  ///< diagonal (1/s^2)
@@ -48,8 +48,10 @@ struct PositionCommand {
   bool limited = false;                 ///< a thrust or tilt limit was active
 };
 
-/// One evaluation of the position loop. Returns kNonFinite on NaN/inf errors (command
-/// untouched), kInvalidArgument on bad parameters.
+/// One evaluation of the position loop (20)-(23), (43) for the error state delta_xi_I (m) and
+/// delta_v_I (m/s), both NED, UAV minus desired. Parameters are assumed valid
+/// (PositionLoopParams::validate()). Returns kOk, or kNonFinite on NaN/inf errors (out
+/// untouched).
 Status position_loop(const PositionLoopParams& params, const Vec3& delta_xi_I,
                      const Vec3& delta_v_I, PositionCommand& out) noexcept;
 

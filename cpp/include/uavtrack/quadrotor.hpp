@@ -52,15 +52,18 @@ struct DisturbanceParams {
 void disturbance(const DisturbanceParams& params, Scalar t_s, Vec3& force_N,
                  Vec3& torque_Nm) noexcept;
 
-/// Time derivative of the state for thrust u1 (N, along -Z_b) and body torque tau (N m).
-/// Returns kSingularAttitude at |cos(pitch)| ~ 0.
+/// Time derivative of the state, eqs. (1)-(3), for thrust u1 (N, along -Z_b), body torque tau
+/// (FRD, N m), disturbance force (NED, N) and disturbance torque (FRD, N m). The derivative's
+/// fields hold (xi_dot, v_dot, Phi_dot, omega_dot). Returns kSingularAttitude at
+/// |cos(pitch)| < kMinCosPitch (derivative untouched), else kOk.
 Status rigid_body_derivative(const VehicleParams& vehicle, const RigidBodyState& state,
                              Scalar thrust_N, const Vec3& torque_Nm, const Vec3& force_dist_N,
                              const Vec3& torque_dist_Nm, RigidBodyState& derivative) noexcept;
 
-/// One RK4 step of length dt (s) from time t (s) with the inputs held and the disturbance
-/// evaluated at the stage times. Returns kSingularAttitude, or kDiverged for a non-finite
-/// result; `state` is left unchanged on failure.
+/// One RK4 step of length dt (s) from time t (s) with the thrust (N) and body torque (N m)
+/// held and the disturbance evaluated at the stage times (the "world" of a software-in-the-loop
+/// test: see cpp/examples/flight_loop.cpp). Returns kOk, kSingularAttitude, or kDiverged for a
+/// non-finite result; `state` is left unchanged on failure.
 Status rk4_step(const VehicleParams& vehicle, const DisturbanceParams& dist, Scalar t_s,
                 Scalar dt_s, Scalar thrust_N, const Vec3& torque_Nm,
                 RigidBodyState& state) noexcept;

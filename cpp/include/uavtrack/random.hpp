@@ -9,6 +9,7 @@
 
 namespace uavtrack {
 
+/// One generator: not thread-safe; give each thread (or each simulated sensor) its own.
 class Rng {
  public:
   explicit Rng(std::uint64_t seed = 0, std::uint64_t stream = 0) noexcept;

@@ -3,29 +3,37 @@
 //
 // Per-step functions never throw and never allocate: they return a Status. Parameter
 // structs have a validate() that returns a Check naming the first bad field.
+//
+// What a caller does on each status is in docs/cpp.md ("Status codes"). In short: kOk, use the
+// output; any other status from a per-step function, the output is not valid and the caller
+// holds its previous command (the functions leave their command outputs untouched on failure).
 
 #include "uavtrack/types.hpp"
 
 namespace uavtrack {
 
+/// Outcome of a per-step function or of a parameter check. The numeric values are stable
+/// (they cross the Python boundary); status_name() gives the identifier without the k.
 enum class Status : int {
-  kOk = 0,
-  kInvalidArgument,    ///< a parameter is out of its valid range (see Check::field)
+  kOk = 0,             ///< success: the outputs are valid
+  kInvalidArgument,    ///< a parameter is out of its valid range (see Check::field), or sizes differ
   kNonFinite,          ///< an input holds NaN or inf
   kTooFewFeatures,     ///< fewer features than the computation needs
-  kTooManyFeatures,    ///< more features than kMaxFeatures
+  /// more features than kMaxFeatures (reported by the Python bindings; in C++ the bounded
+  /// types cannot hold more, so the caller must not pass more than kMaxFeatures rows)
+  kTooManyFeatures,
   kBehindCamera,       ///< a point (or reprojected ray) lies behind the camera
   kCollinearFeatures,  ///< the virtual features are (nearly) collinear
   kRankDeficient,      ///< the velocity-estimation matrix L_v is rank deficient
   kSingularAttitude,   ///< |cos(pitch)| too small: Euler rates undefined
   kTargetNotVisible,   ///< fewer than 3 target features visible
-  kDiverged,           ///< a simulated state left its valid range
-  kGroundContact,      ///< the UAV reached the target plane (height <= 0)
+  kDiverged,           ///< a simulated state left its valid range (simulation only)
+  kGroundContact,      ///< the UAV reached the target plane, height <= 0 (simulation only)
 };
 
-/// Short, stable identifier ("ok", "too_few_features", ...).
+/// Short, stable identifier ("ok", "too_few_features", ...): a static string, never null.
 const char* status_name(Status status) noexcept;
-/// One-line human-readable description.
+/// One-line human-readable description: a static string, never null.
 const char* status_message(Status status) noexcept;
 
 /// The result of validating a parameter struct: the first bad field and its value.

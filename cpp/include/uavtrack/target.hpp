@@ -7,14 +7,16 @@
 
 namespace uavtrack {
 
+/// How the target moves on the ground (SPEC section 7, Scenario 2).
 enum class TargetPath : int {
-  kStatic = 0,
+  kStatic = 0,             ///< does not move (Scenario 1)
   kCircle = 1,             ///< (R sin wt, R (1 - cos wt)), w = speed / R
   kSPath = 2,              ///< (speed t, A sin wt)
   kLineTurn = 3,           ///< speed along +x, then along +y from turn_time_s
   kConstantVelocity = 4,   ///< velocity_mps t
 };
 
+/// The target's shape and motion. Defaults: the paper's static rectangle.
 struct TargetParams {
   /// N x 3 feature points at t = 0 (NED, m, z = 0). Default: the paper's rectangle.
   Points3 points_m = (Points3(4, 3) << Scalar(0.2), Scalar(0.25), 0, Scalar(-0.2), Scalar(0.25), 0,

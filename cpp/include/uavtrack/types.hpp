@@ -4,6 +4,15 @@
 // Every type here has its storage inline: a bounded matrix (Dynamic rows with a
 // compile-time maximum) never touches the heap, so the per-step functions that use
 // them are allocation-free.
+//
+// UAVTRACK_MAX_FEATURES (CMake cache variable of the same name, default 16) fixes the row
+// capacity of Points2, Points3 and Mask. It is a PUBLIC compile definition of the CMake
+// target uavtrack::uavtrack, so the library and every program that links it agree on the
+// layout: do not define it yourself. Resizing one of these types beyond kMaxFeatures rows is a
+// programming error (an Eigen assertion in debug builds, undefined behaviour otherwise): check
+// the count from your feature detector before filling them.
+//
+// UAVTRACK_SCALAR_FLOAT (not a build option yet) would switch Scalar to float.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -27,6 +36,7 @@ static_assert(kMaxFeatures >= 3, "UAVTRACK_MAX_FEATURES must be at least 3");
 /// Standard gravity, m/s^2 (SPEC section 1).
 inline constexpr Scalar kGravity = Scalar(9.81);
 
+// Fixed-size vectors and matrices (column vectors; frames and units are given where used).
 using Vec2 = Eigen::Matrix<Scalar, 2, 1>;
 using Vec3 = Eigen::Matrix<Scalar, 3, 1>;
 using Vec4 = Eigen::Matrix<Scalar, 4, 1>;

@@ -42,4 +42,13 @@ Status virtual_feature_velocities(const Camera& camera, const Points2& px, const
                                   const Vec3& rpy, const Vec3& omega_B, Points2& v_px,
                                   Points2& v_px_rate, int* bad_index = nullptr) noexcept;
 
+/// The same with the roll and pitch Euler rates (rad/s) given directly (e.g. by an AHRS, or
+/// computed once per frame by the caller) instead of body rates.
+Status virtual_feature_velocities_from_euler_rates(const Camera& camera, const Points2& px,
+                                                   const Points2& px_rate, Scalar roll,
+                                                   Scalar pitch, Scalar roll_rate,
+                                                   Scalar pitch_rate, Points2& v_px,
+                                                   Points2& v_px_rate,
+                                                   int* bad_index = nullptr) noexcept;
+
 }  // namespace uavtrack

@@ -1,0 +1,126 @@
+// The closed loop in C++: the simulation's end statuses, determinism, and the batch runner.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "uavtrack/batch.hpp"
+#include "uavtrack/simulation.hpp"
+
+namespace uavtrack {
+namespace {
+
+SimulationParams exact_model(Scalar duration_s) {
+  SimulationParams p;
+  p.duration_s = duration_s;
+  p.vehicle.mass_kg = p.controller.position.nominal_mass_kg;
+  p.vehicle.inertia_kgm2 = p.controller.attitude.nominal_inertia_kgm2;
+  p.disturbance.kind = DisturbanceKind::kNone;
+  return p;
+}
+
+TEST(Simulation, ExactModelConvergesAboveTargetAtDesiredHeight) {
+  Trajectory tr;
+  simulate(exact_model(40), tr);
+  ASSERT_EQ(tr.status, Status::kOk);
+  ASSERT_EQ(tr.samples, 4001u);
+  const std::size_t last = tr.samples - 1;
+  // The paper's desired height f sqrt(0.2^2 + 0.25^2) / 40 (SPEC section 4.4).
+  EXPECT_NEAR(tr.desired_height_m, 213.0 * std::sqrt(0.2 * 0.2 + 0.25 * 0.25) / 40.0, 1e-12);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(tr.rel_position_true[3 * last + i], 0.0, 1e-3) << i;
+  EXPECT_NEAR(-tr.position[3 * last + 2], tr.desired_height_m, 1e-3);
+}
+
+TEST(Simulation, RecordsEveryFieldWithTheDocumentedWidths) {
+  SimulationParams p;
+  p.duration_s = 1;
+  p.record_rate_hz = 50;
+  Trajectory tr;
+  simulate(p, tr);
+  ASSERT_EQ(tr.status, Status::kOk);
+  const std::size_t T = 51, N = 4;
+  EXPECT_EQ(tr.samples, T);
+  EXPECT_EQ(tr.t.size(), T);
+  EXPECT_EQ(tr.position.size(), 3 * T);
+  EXPECT_EQ(tr.features_px.size(), 2 * N * T);
+  EXPECT_EQ(tr.virtual_features_px.size(), 2 * N * T);
+  EXPECT_EQ(tr.rotor_speeds.size(), 4 * T);
+  EXPECT_EQ(tr.switching_inner.size(), T);
+  EXPECT_DOUBLE_EQ(tr.t[T - 1], 1.0);
+}
+
+TEST(Simulation, TargetLeavingTheFieldOfViewEndsTheRunWithAStatus) {
+  SimulationParams p;
+  p.duration_s = 5;
+  p.controller.camera.enforce_fov = true;
+  p.initial.position_I = Vec3(1, 2, -3);  // the paper's start: the target is outside the image
+  Trajectory tr;
+  simulate(p, tr);
+  EXPECT_EQ(tr.status, Status::kTargetNotVisible);
+  EXPECT_EQ(tr.samples, 0u);
+}
+
+TEST(Simulation, ThrustBelowWeightEndsWithoutNaN) {
+  SimulationParams p = exact_model(20);
+  p.controller.position.max_thrust_N = 10;  // less than half the weight: the UAV falls
+  Trajectory tr;
+  simulate(p, tr);
+  EXPECT_NE(tr.status, Status::kOk);
+  for (double x : tr.position) ASSERT_TRUE(std::isfinite(x));
+  for (double x : tr.thrust) ASSERT_TRUE(std::isfinite(x));
+}
+
+TEST(Simulation, SameSeedSameRunDifferentSeedDifferentRun) {
+  SimulationParams p;
+  p.duration_s = 3;
+  p.noise.pixel_std_px = 0.7071;
+  p.noise.flow_std_px_s = 0.7071;
+  p.noise.gyro_std_rad_s = 0.01;
+  p.noise.seed = 42;
+  Trajectory a, b, c;
+  simulate(p, a);
+  simulate(p, b);
+  p.noise.seed = 43;
+  simulate(p, c);
+  EXPECT_EQ(a.position, b.position);
+  EXPECT_EQ(a.rel_velocity_est, b.rel_velocity_est);
+  EXPECT_NE(a.position, c.position);
+}
+
+TEST(Batch, ResultsDoNotDependOnTheThreadCount) {
+  std::vector<SimulationParams> runs(6);
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    runs[i].duration_s = 2;
+    runs[i].noise.gyro_std_rad_s = 0.01;
+    runs[i].noise.pixel_std_px = 0.7;
+    runs[i].noise.seed = 7;
+    runs[i].stream = i;  // run i's noise comes from (seed, i)
+  }
+  std::vector<Trajectory> one, two, many;
+  simulate_batch(runs, one, 1);
+  simulate_batch(runs, two, 2);
+  simulate_batch(runs, many, 0);
+  ASSERT_EQ(one.size(), runs.size());
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    EXPECT_EQ(one[i].status, Status::kOk);
+    EXPECT_EQ(one[i].position, two[i].position) << i;
+    EXPECT_EQ(one[i].position, many[i].position) << i;
+    Trajectory alone;
+    simulate(runs[i], alone);
+    EXPECT_EQ(alone.position, one[i].position) << i;  // a run replays on its own
+  }
+  EXPECT_NE(one[0].position, one[1].position);  // distinct streams, distinct noise
+}
+
+TEST(Batch, EmptyBatchAndMoreThreadsThanRuns) {
+  std::vector<Trajectory> out(3);
+  simulate_batch({}, out, 4);
+  EXPECT_TRUE(out.empty());
+  std::vector<SimulationParams> runs(1);
+  runs[0].duration_s = 0.5;
+  simulate_batch(runs, out, 8);
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0].status, Status::kOk);
+}
+
+}  // namespace
+}  // namespace uavtrack
