@@ -485,4 +485,6 @@ if __name__ == "__main__":
     from uavtrack import presets
 
     res = simulate_numpy(presets.hover(duration_s=5.0))
-    print(f"{res['steps']} plant steps in {res['elapsed_s']:.3f} s: {res['steps'] / res['elapsed_s']:.0f} steps/s")
+    print(
+        f"{res['steps']} plant steps in {res['elapsed_s']:.3f} s: {res['steps'] / res['elapsed_s']:.0f} steps/s"
+    )

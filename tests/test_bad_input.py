@@ -8,6 +8,7 @@ import re
 
 import numpy as np
 import pytest
+
 import uavtrack as ut
 
 RECT_PX = np.array([[101.3, 81.3], [58.7, 81.3], [58.7, 38.7], [101.3, 38.7]])

@@ -9,6 +9,7 @@ import subprocess
 import sys
 
 import pytest
+
 from uavtrack import presets
 from uavtrack.cli import main
 

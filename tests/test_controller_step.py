@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+
 import uavtrack as ut
 from uavtrack import presets
 

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+
 import uavtrack as ut
 from uavtrack.export import CSV_COLUMNS
 from uavtrack.simulation import ARRAY_FIELDS

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+
 import uavtrack as ut
 from uavtrack import analysis, presets
 from uavtrack.simulation import ARRAY_FIELDS

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 import uavtrack as ut
 
 MOTIONS = ["translation", "yaw_rate", "roll_pitch_rates", "moving_target", "combined"]

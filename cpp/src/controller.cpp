@@ -22,17 +22,25 @@ Check ControllerParams::validate() const noexcept {
 
 Status outer_loop_step(const ControllerParams& params, const VisionInput& input,
                        OuterLoopResult& out) noexcept {
-  if (input.features_px.rows() < 3) return Status::kTooFewFeatures;
-  if (!std::isfinite(input.height_m)) return Status::kNonFinite;
+  const Eigen::Index n = input.features_px.rows();
+  if (n < 3) return Status::kTooFewFeatures;
+  if (input.flow_px.rows() != n) return Status::kInvalidArgument;
+  // Every input checked once here; the kernels below then skip their own checks.
+  if (!input.features_px.allFinite() || !input.flow_px.allFinite() || !input.rpy.allFinite() ||
+      !input.omega_B.allFinite() || !std::isfinite(input.height_m)) {
+    return Status::kNonFinite;
+  }
   if (!(input.height_m > 0)) return Status::kInvalidArgument;
-  Vec3 rpy_rate;
-  Status status = euler_rates(input.rpy, input.omega_B, rpy_rate);
-  if (status != Status::kOk) return status;
+  const Scalar sin_roll = std::sin(input.rpy.x()), cos_roll = std::cos(input.rpy.x());
+  const Scalar sin_pitch = std::sin(input.rpy.y()), cos_pitch = std::cos(input.rpy.y());
+  if (std::abs(cos_pitch) < kMinCosPitch) return Status::kSingularAttitude;
+  const Vec3 rpy_rate =
+      detail::euler_rates_from_trig(sin_roll, cos_roll, sin_pitch, cos_pitch, input.omega_B);
   Points2 v_px;
   int bad = -1;
-  status = virtual_feature_velocities_from_euler_rates(
-      params.camera, input.features_px, input.flow_px, input.rpy.x(), input.rpy.y(), rpy_rate.x(),
-      rpy_rate.y(), v_px, out.virtual_rate_px, &bad);
+  Status status = detail::virtual_velocities_kernel(
+      params.camera, input.features_px, input.flow_px, sin_roll, cos_roll, sin_pitch, cos_pitch,
+      rpy_rate.x(), rpy_rate.y(), v_px, out.virtual_rate_px, &bad);
   if (status != Status::kOk) return status;
   const Scalar cos_yaw = std::cos(input.rpy.z()), sin_yaw = std::sin(input.rpy.z());
   status = detail::metrology_kernel(params.camera, params.metrology, v_px, input.height_m, cos_yaw,

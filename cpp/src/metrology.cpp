@@ -66,6 +66,12 @@ Status measure_virtual(const Camera& camera, const MetrologyParams& params, cons
   out.bad_index = -1;
   if (!camera.validate().ok() || !params.validate().ok()) return Status::kInvalidArgument;
   if (!std::isfinite(yaw)) return Status::kNonFinite;
+  for (Eigen::Index k = 0; k < v_px.rows(); ++k) {
+    if (!v_px.row(k).allFinite()) {
+      out.bad_index = static_cast<int>(k);
+      return Status::kNonFinite;
+    }
+  }
   return detail::metrology_kernel(camera, params, v_px, height_m, std::cos(yaw), std::sin(yaw), out);
 }
 
@@ -79,13 +85,7 @@ Status metrology_kernel(const Camera& camera, const MetrologyParams& params, con
   if (!std::isfinite(height_m)) return Status::kNonFinite;
   if (!(height_m > 0)) return Status::kInvalidArgument;
   Vec2 sum = Vec2::Zero();
-  for (Eigen::Index k = 0; k < n; ++k) {
-    if (!v_px.row(k).allFinite()) {
-      out.bad_index = static_cast<int>(k);
-      return Status::kNonFinite;
-    }
-    sum += v_px.row(k).transpose();
-  }
+  for (Eigen::Index k = 0; k < n; ++k) sum += v_px.row(k).transpose();
   out.virtual_px = v_px;
   out.centroid_px = sum / static_cast<Scalar>(n);
   // One pass for the scatter (collinearity) and the radius (10).

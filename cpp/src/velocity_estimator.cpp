@@ -32,6 +32,13 @@ Status estimate_relative_velocity(const Camera& camera, const VelocityEstimatorP
   out.bad_index = -1;
   if (!camera.validate().ok() || !params.validate().ok()) return Status::kInvalidArgument;
   if (!std::isfinite(yaw)) return Status::kNonFinite;
+  if (v_px_rate.rows() != v_px.rows()) return Status::kInvalidArgument;
+  for (Eigen::Index k = 0; k < v_px.rows(); ++k) {
+    if (!v_px.row(k).allFinite() || !v_px_rate.row(k).allFinite()) {
+      out.bad_index = static_cast<int>(k);
+      return Status::kNonFinite;
+    }
+  }
   return detail::velocity_kernel(camera, params, v_px, v_px_rate, height_m, std::cos(yaw),
                                  std::sin(yaw), yaw_rate, out);
 }
@@ -51,35 +58,27 @@ Status velocity_kernel(const Camera& camera, const VelocityEstimatorParams& para
   }
   if (!(height_m > 0)) return Status::kInvalidArgument;
 
-  // b_k = d(vp_k)/dt - L_psik psi_dot, then centred sums. Features are taken relative to
-  // the first one (a shift the regression slope is invariant to), so that coincident
-  // features give a spread of exactly zero and sums stay well scaled.
-  for (Eigen::Index k = 0; k < n; ++k) {
-    if (!v_px.row(k).allFinite() || !v_px_rate.row(k).allFinite()) {
-      out.bad_index = static_cast<int>(k);
-      return Status::kNonFinite;
-    }
-  }
+  // b_k = d(vp_k)/dt - L_psik psi_dot. One pass of sums of the features shifted by the first
+  // one, d_k = vp_k - vp_0 (the regression slope is invariant to the shift; coincident
+  // features give exactly S = 0, and the shift keeps the one-pass sums well conditioned):
+  //   S = sum |d_k|^2 - N |d_mean|^2,  cross = sum d_k.b_k - N d_mean.b_mean.
   const Vec2 origin = v_px.row(0).transpose();
-  auto rhs = [&](Eigen::Index k) {
-    const Vec2 vp = v_px.row(k).transpose();
-    return Vec2(v_px_rate.row(k).transpose() - yaw_rate * Vec2(vp.y(), -vp.x()));
-  };
-  Vec2 d_mean = Vec2::Zero(), b_mean = Vec2::Zero();
+  Vec2 d_sum = Vec2::Zero(), b_sum = Vec2::Zero();
+  Scalar dd = 0, db = 0;
   for (Eigen::Index k = 0; k < n; ++k) {
-    d_mean += v_px.row(k).transpose() - origin;
-    b_mean += rhs(k);
+    const Vec2 vp = v_px.row(k).transpose();
+    const Vec2 b = v_px_rate.row(k).transpose() - yaw_rate * Vec2(vp.y(), -vp.x());
+    const Vec2 d = vp - origin;
+    d_sum += d;
+    b_sum += b;
+    dd += d.squaredNorm();
+    db += d.dot(b);
   }
   const Scalar inv_n = Scalar(1) / static_cast<Scalar>(n);
-  d_mean *= inv_n;
-  b_mean *= inv_n;
+  const Vec2 d_mean = d_sum * inv_n, b_mean = b_sum * inv_n;
   const Vec2 vp_mean = origin + d_mean;
-  Scalar spread = 0, cross = 0;  // S and sum (vp_k - vp_g).(b_k - b_g)
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const Vec2 dvp = (v_px.row(k).transpose() - origin) - d_mean;
-    spread += dvp.squaredNorm();
-    cross += dvp.dot(rhs(k) - b_mean);
-  }
+  const Scalar spread = std::max(dd - static_cast<Scalar>(n) * d_mean.squaredNorm(), Scalar(0));
+  const Scalar cross = db - static_cast<Scalar>(n) * d_mean.dot(b_mean);
 
   // Closed-form singular values of L_v (see header).
   const Scalar inv_h = Scalar(1) / height_m;

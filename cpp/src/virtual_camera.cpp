@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "kernels.hpp"
 #include "uavtrack/frames.hpp"
 
 namespace uavtrack {
@@ -31,12 +32,16 @@ struct Tilt {
   Mat3 R;
 };
 
-Tilt make_tilt(Scalar roll, Scalar pitch) noexcept {
-  Tilt t{std::sin(roll), std::cos(roll), std::sin(pitch), std::cos(pitch), Mat3()};
-  t.R << t.cp, t.sp * t.sr, t.sp * t.cr,
-         0, t.cr, -t.sr,
-         -t.sp, t.cp * t.sr, t.cp * t.cr;
+Tilt make_tilt(Scalar sr, Scalar cr, Scalar sp, Scalar cp) noexcept {
+  Tilt t{sr, cr, sp, cp, Mat3()};
+  t.R << cp, sp * sr, sp * cr,
+         0, cr, -sr,
+         -sp, cp * sr, cp * cr;
   return t;
+}
+
+Tilt make_tilt(Scalar roll, Scalar pitch) noexcept {
+  return make_tilt(std::sin(roll), std::cos(roll), std::sin(pitch), std::cos(pitch));
 }
 
 // The reprojection of one pixel with its Jacobians. With r = Rx p~ and q = Ry r:
@@ -118,23 +123,49 @@ Status virtual_feature_velocities_from_euler_rates(const Camera& camera, const P
       !std::isfinite(pitch_rate)) {
     return Status::kNonFinite;
   }
+  return detail::virtual_velocities_kernel(camera, px, px_rate, std::sin(roll), std::cos(roll),
+                                           std::sin(pitch), std::cos(pitch), roll_rate,
+                                           pitch_rate, v_px, v_px_rate, bad_index);
+}
+
+namespace detail {
+
+Status virtual_velocities_kernel(const Camera& camera, const Points2& px, const Points2& px_rate,
+                                 Scalar sin_roll, Scalar cos_roll, Scalar sin_pitch,
+                                 Scalar cos_pitch, Scalar roll_rate, Scalar pitch_rate,
+                                 Points2& v_px, Points2& v_px_rate, int* bad_index) noexcept {
   v_px.resize(px.rows(), 2);
   v_px_rate.resize(px.rows(), 2);
-  const Tilt tilt = make_tilt(roll, pitch);
-  const Vec2 angle_rate(roll_rate, pitch_rate);
+  const Tilt t = make_tilt(sin_roll, cos_roll, sin_pitch, cos_pitch);
   for (Eigen::Index k = 0; k < px.rows(); ++k) {
-    VirtualProjection proj;
-    Status status = project_with_jacobians(camera, px.row(k).transpose(), tilt, proj);
-    const Vec2 rate = px_rate.row(k).transpose();
-    if (status == Status::kOk && !rate.allFinite()) status = Status::kNonFinite;
-    if (status != Status::kOk) {
+    // As project_with_jacobians(), but the time derivative of q is formed directly:
+    //   dq/dt = R (du, dn, 0) + roll_rate Ry (0, -r3, r2) + pitch_rate (q3, 0, -q1),
+    // so d(vu, vn)/dt = (f / q3) (dq1 - (q1 / q3) dq3, dq2 - (q2 / q3) dq3) in one step.
+    const Scalar u = px(k, 0), nn = px(k, 1), du = px_rate(k, 0), dn = px_rate(k, 1);
+    if (!std::isfinite(u) || !std::isfinite(nn) || !std::isfinite(du) || !std::isfinite(dn)) {
       if (bad_index != nullptr) *bad_index = static_cast<int>(k);
-      return status;
+      return Status::kNonFinite;
     }
-    v_px.row(k) = proj.v_px.transpose();
-    v_px_rate.row(k) = (proj.J_v_px * rate + proj.J_v_rp * angle_rate).transpose();
+    const Scalar p1 = u - camera.u0_px, p2 = nn - camera.n0_px, p3 = camera.focal_px;
+    const Scalar r2 = t.cr * p2 - t.sr * p3, r3 = t.sr * p2 + t.cr * p3;
+    const Scalar q1 = t.cp * p1 + t.sp * r3, q2 = r2, q3 = -t.sp * p1 + t.cp * r3;
+    if (!(q3 > 0)) {
+      if (bad_index != nullptr) *bad_index = static_cast<int>(k);
+      return Status::kBehindCamera;
+    }
+    const Scalar inv_q3 = Scalar(1) / q3;
+    const Scalar a = camera.focal_px * inv_q3;
+    const Scalar dq1 = t.R(0, 0) * du + t.R(0, 1) * dn + roll_rate * t.sp * r2 + pitch_rate * q3;
+    const Scalar dq2 = t.R(1, 1) * dn - roll_rate * r3;
+    const Scalar dq3 = t.R(2, 0) * du + t.R(2, 1) * dn + roll_rate * t.cp * r2 - pitch_rate * q1;
+    v_px(k, 0) = a * q1;
+    v_px(k, 1) = a * q2;
+    v_px_rate(k, 0) = a * (dq1 - q1 * inv_q3 * dq3);
+    v_px_rate(k, 1) = a * (dq2 - q2 * inv_q3 * dq3);
   }
   return Status::kOk;
 }
+
+}  // namespace detail
 
 }  // namespace uavtrack

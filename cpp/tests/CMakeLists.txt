@@ -31,3 +31,26 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Linux" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Cla
   target_compile_definitions(uavtrack_no_allocation_test PRIVATE UAVTRACK_TEST_COUNT_MALLOC=1)
 endif()
 add_test(NAME uavtrack_no_allocation COMMAND uavtrack_no_allocation_test)
+
+# The float build (UAVTRACK_BUILD_FLOAT) against the double one: same scenario, trajectories
+# within a documented tolerance (README, "Performance").
+if(TARGET uavtrack_f32)
+  add_executable(uavtrack_trajectory_dump trajectory_dump.cpp)
+  target_link_libraries(uavtrack_trajectory_dump PRIVATE uavtrack::uavtrack)
+  add_executable(uavtrack_trajectory_dump_f32 trajectory_dump.cpp)
+  target_link_libraries(uavtrack_trajectory_dump_f32 PRIVATE uavtrack_f32)
+  add_executable(uavtrack_compare_trajectories compare_trajectories.cpp)
+  foreach(t uavtrack_trajectory_dump uavtrack_trajectory_dump_f32 uavtrack_compare_trajectories)
+    target_compile_options(${t} PRIVATE ${_uavtrack_test_warnings})
+  endforeach()
+  set(UAVTRACK_FLOAT_POSITION_TOL_M 1e-4 CACHE STRING "float vs double: position tolerance (m)")
+  set(UAVTRACK_FLOAT_ATTITUDE_TOL_RAD 1e-4 CACHE STRING "float vs double: attitude tolerance (rad)")
+  add_test(NAME uavtrack_float_agreement
+           COMMAND ${CMAKE_COMMAND}
+             -DDUMP_F64=$<TARGET_FILE:uavtrack_trajectory_dump>
+             -DDUMP_F32=$<TARGET_FILE:uavtrack_trajectory_dump_f32>
+             -DCOMPARE=$<TARGET_FILE:uavtrack_compare_trajectories>
+             -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}
+             -DPOS_TOL=${UAVTRACK_FLOAT_POSITION_TOL_M} -DATT_TOL=${UAVTRACK_FLOAT_ATTITUDE_TOL_RAD}
+             -P ${CMAKE_CURRENT_SOURCE_DIR}/float_agreement.cmake)
+endif()

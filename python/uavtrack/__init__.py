@@ -43,7 +43,7 @@ from uavtrack._core import (
 from uavtrack.analysis import steady_state
 from uavtrack.export import load
 from uavtrack.scenario import IRREGULAR, RECTANGLE, Scenario
-from uavtrack.simulation import SimulationResult, simulate
+from uavtrack.simulation import SimulationResult, simulate, simulate_batch
 
 Controller = _core.Controller
 check_gains = _core.check_gains
@@ -88,6 +88,7 @@ __all__ = [
     "reprojection_jacobians",
     "rotation_from_euler",
     "simulate",
+    "simulate_batch",
     "steady_state",
     "tilt_rotation",
     "virtual_feature_velocities",

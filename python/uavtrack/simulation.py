@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -130,6 +131,31 @@ class SimulationResult:
             raw[name].setflags(write=False)
         names = {f.name for f in dataclasses.fields(cls)}
         return cls(**{k: v for k, v in raw.items() if k in names}, scenario=scenario)
+
+
+def simulate_batch(
+    scenarios: Sequence[Scenario], threads: int = 0, streams: Sequence[int] | None = None
+) -> list[SimulationResult]:
+    """Run independent scenarios in parallel on ``threads`` C++ threads (0: every core), with
+    the GIL released. Run ``i`` draws its sensor noise from ``(scenario.seed, streams[i])``
+    (default ``streams[i] = i``), so the results do not depend on the thread count and any run
+    can be replayed alone with :func:`simulate_batch` ``([scenario], streams=[i])``."""
+    scenarios = list(scenarios)
+    for i, s in enumerate(scenarios):
+        if not isinstance(s, Scenario):
+            raise TypeError(f"scenarios[{i}] must be a uavtrack.Scenario, got {type(s).__name__}")
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 0:
+        raise ValueError(f"threads must be an integer >= 0 (0: all cores), got {threads!r}")
+    if streams is not None:
+        streams = [int(x) for x in streams]
+        if len(streams) != len(scenarios):
+            raise ValueError(
+                f"streams must have one entry per scenario ({len(scenarios)}), got {len(streams)}"
+            )
+        if any(x < 0 for x in streams):
+            raise ValueError(f"streams must be non-negative integers, got {min(streams)}")
+    raws = _core.simulate_batch([s.to_config() for s in scenarios], threads, streams)
+    return [SimulationResult._from_core(raw, s) for raw, s in zip(raws, scenarios)]
 
 
 def simulate(scenario: Scenario) -> SimulationResult:
