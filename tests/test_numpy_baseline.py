@@ -113,5 +113,5 @@ def test_runs_are_not_trivial(pair):
     ],
 )
 def test_rejects_unsupported_scenarios(overrides):
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="numpy baseline"):
         nb.simulate_numpy(presets.hover(duration_s=0.1, **overrides))
