@@ -155,8 +155,8 @@ def cpp_benchmarks(build: Path, table: Table, repeat: int, quick: bool) -> None:
 def python_benchmarks(table: Table, repeat: int, quick: bool) -> None:
     nb = _numpy_baseline()
 
-    # Side by side: the same 2 s hover (2000 plant steps) in NumPy and in the compiled core.
-    steps_seconds = 0.5 if quick else 2.0
+    # Side by side: the same hover (5 s: 5000 plant steps) in NumPy and in the compiled core.
+    steps_seconds = 0.5 if quick else 5.0
     scenario = ut.presets.hover(duration_s=steps_seconds)
     steps = round(steps_seconds * scenario.plant_rate_hz)
     t_np, t_cpp = _alternate(
