@@ -16,6 +16,7 @@ set(UAVTRACK_SOURCES
   src/target.cpp
   src/simulation.cpp
   src/batch.cpp
+  src/supervisor.cpp
 )
 
 find_package(Threads REQUIRED)

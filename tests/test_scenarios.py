@@ -320,10 +320,14 @@ def test_too_few_target_points():
         presets.hover(target_points=((0.2, 0.25, 0.0), (-0.2, 0.25, 0.0), (0.0, 0.0, -1.0)))
 
 
-def test_collinear_target_stops_with_status():
+def test_collinear_target_is_never_tracked_and_ends_with_status():
+    # A collinear target gives no observation circle: the supervisor never tracks it, searches
+    # (levels and climbs) instead, and the run ends with a readable status and finite commands.
     result = ut.simulate(presets.hover(target_points=((0, 0, 0), (0.2, 0, 0), (0.4, 0, 0)), duration_s=2.0))
-    assert result.status != "ok"
+    assert result.status == "target_not_visible"
     assert "collinear" in result.message
+    assert (result.tracking_mode == 2).all()
+    assert not result.nan_in_commands
 
 
 def test_rotor_parameters_validated_for_rotor_actuator():

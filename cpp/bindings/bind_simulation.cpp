@@ -152,7 +152,8 @@ const std::vector<Field>& fields() {
               p.target.path = choose<TargetPath>(
                   v, "target_path",
                   {{"static", TargetPath::kStatic}, {"circle", TargetPath::kCircle}, {"s", TargetPath::kSPath},
-                   {"line", TargetPath::kLineTurn}, {"constant", TargetPath::kConstantVelocity}});
+                   {"line", TargetPath::kLineTurn}, {"constant", TargetPath::kConstantVelocity},
+                   {"escape", TargetPath::kEscape}});
             }},
       UAVTRACK_SCALAR("target_speed_mps", "target", "speed_mps", target.speed_mps),
       UAVTRACK_SCALAR("target_radius_m", "target", "radius_m", target.radius_m),
@@ -160,6 +161,36 @@ const std::vector<Field>& fields() {
       UAVTRACK_SCALAR("target_angular_rate_rad_s", "target", "angular_rate_rad_s", target.angular_rate_rad_s),
       UAVTRACK_SCALAR("target_turn_time_s", "target", "turn_time_s", target.turn_time_s),
       UAVTRACK_VEC3("target_velocity_mps", "target", "velocity_mps", target.velocity_mps),
+      UAVTRACK_SCALAR("escape_start_s", "target", "escape_start_s", target.escape_start_s),
+      UAVTRACK_SCALAR("escape_accel_mps2", "target", "escape_accel_mps2", target.escape_accel_mps2),
+      UAVTRACK_SCALAR("escape_time_s", "target", "escape_time_s", target.escape_time_s),
+      UAVTRACK_SCALAR("escape_heading_rad", "target", "escape_heading_rad", target.escape_heading_rad),
+      // supervisor: gates and target-loss behaviour
+      UAVTRACK_SCALAR("loss_hold_time_s", "supervisor", "hold_time_s", supervisor.hold_time_s),
+      UAVTRACK_SCALAR("loss_climb_rate_mps", "supervisor", "climb_rate_mps", supervisor.climb_rate_mps),
+      UAVTRACK_SCALAR("loss_max_height_m", "supervisor", "max_height_m", supervisor.max_height_m),
+      UAVTRACK_SCALAR("loss_climb_gain", "supervisor", "climb_gain", supervisor.climb_gain),
+      UAVTRACK_SCALAR("loss_climb_gain_i", "supervisor", "climb_gain_i", supervisor.climb_gain_i),
+      UAVTRACK_SCALAR("gate_margin_px", "supervisor", "gate_margin_px", supervisor.gate_margin_px),
+      UAVTRACK_SCALAR("gate_max_flow_px_s", "supervisor", "max_flow_px_s", supervisor.max_flow_px_s),
+      UAVTRACK_SCALAR("gate_max_feature_jump_px", "supervisor", "max_feature_jump_px", supervisor.max_feature_jump_px),
+      UAVTRACK_SCALAR("gate_max_height_rate_mps", "supervisor", "max_height_rate_mps", supervisor.max_height_rate_mps),
+      UAVTRACK_SCALAR("climb_rate_filter_s", "supervisor", "rate_filter_s", supervisor.rate_filter_s),
+      UAVTRACK_SCALAR("reacquire_margin_px", "supervisor", "reacquire_margin_px", supervisor.reacquire_margin_px),
+      UAVTRACK_BOOL("reacquire_all_features", "supervisor", "reacquire_all_features", supervisor.reacquire_all_features),
+      // faults
+      UAVTRACK_SCALAR("frame_drop_probability", "faults", "frame_drop_probability", faults.frame_drop_probability),
+      UAVTRACK_SCALAR("camera_latency_s", "faults", "camera_latency_s", faults.camera_latency_s),
+      UAVTRACK_SCALAR("feature_nan_probability", "faults", "feature_nan_probability", faults.feature_nan_probability),
+      UAVTRACK_SCALAR("feature_outlier_probability", "faults", "feature_outlier_probability",
+                      faults.feature_outlier_probability),
+      UAVTRACK_SCALAR("feature_outlier_px", "faults", "feature_outlier_px", faults.feature_outlier_px),
+      UAVTRACK_SCALAR("altimeter_spike_probability", "faults", "altimeter_spike_probability",
+                      faults.altimeter_spike_probability),
+      UAVTRACK_SCALAR("altimeter_spike_m", "faults", "altimeter_spike_m", faults.altimeter_spike_m),
+      UAVTRACK_SCALAR("altimeter_dropout_probability", "faults", "altimeter_dropout_probability",
+                      faults.altimeter_dropout_probability),
+      UAVTRACK_VEC3("gyro_bias_rad_s", "faults", "gyro_bias_rad_s", faults.gyro_bias_rad_s),
       // noise
       UAVTRACK_SCALAR("pixel_std_px", "noise", "pixel_std_px", noise.pixel_std_px),
       UAVTRACK_SCALAR("flow_std_px_s", "noise", "flow_std_px_s", noise.flow_std_px_s),
@@ -243,6 +274,18 @@ py::dict trajectory_to_python(Trajectory&& tr) {
   d["rotor_speeds"] = adopt(std::move(tr.rotor_speeds), {T, 4});
   d["switching_outer"] = adopt(std::move(tr.switching_outer), {T}).attr("astype")("bool");
   d["switching_inner"] = adopt(std::move(tr.switching_inner), {T}).attr("astype")("bool");
+  d["tracking_mode"] = adopt(std::move(tr.tracking_mode), {T});
+  d["features_rejected"] = adopt(std::move(tr.features_rejected), {T});
+  d["height_rejected"] = adopt(std::move(tr.height_rejected), {T}).attr("astype")("bool");
+  d["frame_dropped"] = adopt(std::move(tr.frame_dropped), {T}).attr("astype")("bool");
+  py::list events;
+  for (const Event& e : tr.events) {
+    py::dict ev;
+    ev["t"] = e.t_s;
+    ev["kind"] = event_kind_name(e.kind);
+    events.append(ev);
+  }
+  d["events"] = events;
   d["desired_height"] = tr.desired_height_m;
   d["status"] = status_name(tr.status);
   d["message"] = tr.status == Status::kOk

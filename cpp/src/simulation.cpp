@@ -5,6 +5,7 @@
 
 #include "uavtrack/frames.hpp"
 #include "uavtrack/random.hpp"
+#include "uavtrack/virtual_camera.hpp"
 
 namespace uavtrack {
 namespace {
@@ -13,7 +14,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Noise streams: one generator per sensor, so changing one noise level leaves the others'
 // sequences unchanged.
-enum Stream : std::uint64_t { kGyro = 1, kAttitude = 2, kPixel = 3, kFlow = 4, kAltimeter = 5 };
+enum Stream : std::uint64_t { kGyro = 1, kAttitude = 2, kPixel = 3, kFlow = 4, kAltimeter = 5, kFault = 6 };
 
 // plant_rate / rate as an integer >= 1, or 0 when it is not one.
 long divisor(Scalar plant_rate, Scalar rate) noexcept {
@@ -44,6 +45,36 @@ Check NoiseParams::validate() const noexcept {
       .require(std::isfinite(altimeter_std_m) && altimeter_std_m >= 0, "altimeter_std_m",
                "finite and >= 0", altimeter_std_m);
   return c.result;
+}
+
+Check FaultParams::validate() const noexcept {
+  auto probability = [](Scalar p) { return std::isfinite(p) && p >= 0 && p <= 1; };
+  detail::Checker c;
+  c.require(probability(frame_drop_probability), "frame_drop_probability", "in [0, 1]", frame_drop_probability)
+      .require(std::isfinite(camera_latency_s) && camera_latency_s >= 0 && camera_latency_s <= 10,
+               "camera_latency_s", "in [0, 10] s", camera_latency_s)
+      .require(probability(feature_nan_probability), "feature_nan_probability", "in [0, 1]",
+               feature_nan_probability)
+      .require(probability(feature_outlier_probability), "feature_outlier_probability", "in [0, 1]",
+               feature_outlier_probability)
+      .require(std::isfinite(feature_outlier_px) && feature_outlier_px >= 0, "feature_outlier_px",
+               "finite and >= 0", feature_outlier_px)
+      .require(probability(altimeter_spike_probability), "altimeter_spike_probability", "in [0, 1]",
+               altimeter_spike_probability)
+      .require(std::isfinite(altimeter_spike_m), "altimeter_spike_m", "finite", altimeter_spike_m)
+      .require(probability(altimeter_dropout_probability), "altimeter_dropout_probability", "in [0, 1]",
+               altimeter_dropout_probability)
+      .require(gyro_bias_rad_s.allFinite(), "gyro_bias_rad_s", "finite", gyro_bias_rad_s.sum());
+  return c.result;
+}
+
+const char* event_kind_name(EventKind kind) noexcept {
+  switch (kind) {
+    case EventKind::kTargetLost: return "target_lost";
+    case EventKind::kTargetReacquired: return "target_reacquired";
+    case EventKind::kTargetAcquired: return "target_acquired";
+  }
+  return "unknown";
 }
 
 SimulationParams::SimulationParams() noexcept {
@@ -77,7 +108,9 @@ Check SimulationParams::validate() const noexcept {
                           detail::in_scope(actuator.validate(), "actuator"),
                           controller.validate(),
                           detail::in_scope(target.validate(), "target"),
-                          detail::in_scope(noise.validate(), "noise")};
+                          detail::in_scope(noise.validate(), "noise"),
+                          detail::in_scope(supervisor.validate(), "supervisor"),
+                          detail::in_scope(faults.validate(), "faults")};
   for (const Check& g : groups) {
     if (!g.ok()) return g;
   }
@@ -92,13 +125,25 @@ Scalar true_desired_height(const ControllerParams& controller, const TargetParam
   return controller.camera.focal_px * r_max / (m.sigma * m.r_opt_px);
 }
 
+namespace {
+
+// One camera measurement, taken at capture time and delivered (latency) at a camera instant.
+struct Capture {
+  VisionInput input;           // all N rows, NaN where not visible or faulty
+  Points2 virtual_px;          // N x 2 reprojection of the rows (NaN where not finite)
+};
+
+}  // namespace
+
 void simulate(const SimulationParams& p, Trajectory& out) {
   const ControllerParams& ctl = p.controller;
   const long n_steps = std::lround(static_cast<double>(p.duration_s) * static_cast<double>(p.plant_rate_hz));
   const long att_div = divisor(p.plant_rate_hz, p.attitude_rate_hz);
   const long cam_div = divisor(p.plant_rate_hz, p.camera_rate_hz);
   const long rec_div = divisor(p.plant_rate_hz, p.record_rate_hz);
+  const long latency = std::lround(static_cast<double>(p.faults.camera_latency_s) * static_cast<double>(p.plant_rate_hz));
   const Scalar dt = Scalar(1) / p.plant_rate_hz;
+  const Scalar camera_dt = static_cast<Scalar>(cam_div) * dt;
   const int n = static_cast<int>(p.target.points_m.rows());
 
   // Buffers, allocated once.
@@ -115,8 +160,11 @@ void simulate(const SimulationParams& p, Trajectory& out) {
   out.rotor_speeds.reserve(4 * cap);
   out.features_px.reserve(2 * n * cap);
   out.virtual_features_px.reserve(2 * n * cap);
-  out.switching_outer.reserve(cap);
-  out.switching_inner.reserve(cap);
+  for (auto* v : {&out.switching_outer, &out.switching_inner, &out.tracking_mode, &out.features_rejected,
+                  &out.height_rejected, &out.frame_dropped}) {
+    v->reserve(cap);
+  }
+  out.events.reserve(64);
   out.desired_height_m = true_desired_height(ctl, p.target);
 
   Rng rng_gyro(p.noise.seed, p.stream * 16 + kGyro);
@@ -124,69 +172,125 @@ void simulate(const SimulationParams& p, Trajectory& out) {
   Rng rng_px(p.noise.seed, p.stream * 16 + kPixel);
   Rng rng_flow(p.noise.seed, p.stream * 16 + kFlow);
   Rng rng_alt(p.noise.seed, p.stream * 16 + kAltimeter);
+  Rng rng_fault(p.noise.seed, p.stream * 16 + kFault);
   auto noise3 = [](Rng& rng, Scalar std_dev) {
     if (!(std_dev > 0)) return Vec3(Vec3::Zero());
     return Vec3(std_dev * Scalar(rng.normal()), std_dev * Scalar(rng.normal()), std_dev * Scalar(rng.normal()));
   };
+  auto happens = [&rng_fault](Scalar probability) { return probability > 0 && rng_fault.uniform() < probability; };
+
+  // Camera frame j is captured at plant step j * cam_div - latency (the k = 0 capture serves
+  // the frames that would have been captured before the start).
+  const std::size_t ring_size = static_cast<std::size_t>(latency / cam_div + 2);
+  std::vector<Capture> ring(ring_size);
+  Capture capture0;
 
   const Vec3 shape_centroid = p.target.points_m.colwise().mean().transpose();
   RigidBodyState x = p.initial;
   ImageMeasurement image;
-  VisionInput vision;
   OuterLoopResult outer;
+  SupervisorState supervisor;
+  SupervisorReport report;
   PositionCommand command;
   TorqueCommand torque;
   Points3 points_I(n, 3), points_vel(n, 3);
   Vec4 rotor_speeds = Vec4::Zero();
+  const Capture* current = nullptr;  // the measurement of the last camera frame
+  bool frame_dropped = false;
   Status status = Status::kOk;
   long k = 0;
+
+  // Takes the measurement of the current true state (with noise and faults).
+  auto take = [&](const Vec3& offset, const Vec3& target_vel, const Vec3& gyro,
+                  const Vec3& rpy_meas, Capture& c) {
+    for (int i = 0; i < n; ++i) {
+      points_I.row(i) = p.target.points_m.row(i) + offset.transpose();
+      points_vel.row(i) = target_vel.transpose();
+    }
+    CameraPose pose{x.position_I, x.velocity_I, x.rpy, x.omega_B};
+    observe(ctl.camera, pose, points_I, points_vel, image);
+    constexpr Scalar kNaNs = std::numeric_limits<Scalar>::quiet_NaN();
+    for (int i = 0; i < n; ++i) {
+      if (!image.visible(i)) continue;  // already NaN
+      if (p.noise.pixel_std_px > 0) {
+        image.px(i, 0) += p.noise.pixel_std_px * Scalar(rng_px.normal());
+        image.px(i, 1) += p.noise.pixel_std_px * Scalar(rng_px.normal());
+      }
+      if (p.noise.flow_std_px_s > 0) {
+        image.px_rate(i, 0) += p.noise.flow_std_px_s * Scalar(rng_flow.normal());
+        image.px_rate(i, 1) += p.noise.flow_std_px_s * Scalar(rng_flow.normal());
+      }
+      if (happens(p.faults.feature_nan_probability)) {
+        image.px.row(i).setConstant(kNaNs);
+        image.px_rate.row(i).setConstant(kNaNs);
+      } else if (happens(p.faults.feature_outlier_probability)) {
+        const Scalar angle = Scalar(6.283185307179586) * Scalar(rng_fault.uniform());
+        image.px(i, 0) += p.faults.feature_outlier_px * std::cos(angle);
+        image.px(i, 1) += p.faults.feature_outlier_px * std::sin(angle);
+      }
+    }
+    c.input.features_px = image.px;
+    c.input.flow_px = image.px_rate;
+    c.input.rpy = rpy_meas;
+    c.input.omega_B = gyro;
+    Scalar h = -x.position_I.z() + (p.noise.altimeter_std_m > 0 ? p.noise.altimeter_std_m * Scalar(rng_alt.normal()) : 0);
+    if (happens(p.faults.altimeter_dropout_probability)) {
+      h = kNaNs;
+    } else if (happens(p.faults.altimeter_spike_probability)) {
+      h += p.faults.altimeter_spike_m;
+    }
+    c.input.height_m = h;
+    c.virtual_px.resize(n, 2);
+    for (int i = 0; i < n; ++i) {
+      Vec2 v;
+      if (reproject_to_virtual(ctl.camera, image.px.row(i).transpose(), rpy_meas.x(), rpy_meas.y(), v) ==
+          Status::kOk) {
+        c.virtual_px.row(i) = v.transpose();
+      } else {
+        c.virtual_px.row(i).setConstant(kNaNs);
+      }
+    }
+  };
+
   for (;; ++k) {
     const Scalar t = static_cast<Scalar>(k) * dt;
     Vec3 offset, target_vel;
     target_motion(p.target, t, offset, target_vel);
 
     // (1) gyro and attitude reference.
-    const Vec3 gyro = x.omega_B + noise3(rng_gyro, p.noise.gyro_std_rad_s);
+    const Vec3 gyro = x.omega_B + p.faults.gyro_bias_rad_s + noise3(rng_gyro, p.noise.gyro_std_rad_s);
     Vec3 rpy_meas = x.rpy + noise3(rng_att, p.noise.attitude_std_rad);
     rpy_meas.z() = wrap_angle(rpy_meas.z());
 
-    // (2) camera, altimeter, outer loop.
+    if (!(-x.position_I.z() > 0)) {
+      status = Status::kGroundContact;
+      break;
+    }
+    // Captures (the camera sees the current state; the frame arrives `latency` steps later).
+    if (k == 0) take(offset, target_vel, gyro, rpy_meas, capture0);
+    if ((k + latency) % cam_div == 0 && k + latency > 0) {
+      take(offset, target_vel, gyro, rpy_meas, ring[static_cast<std::size_t>((k + latency) / cam_div) % ring_size]);
+    }
+
+    // (2) camera frame: supervisor (gates, outer loop, target-loss behaviour).
     if (k % cam_div == 0) {
-      const Scalar height_true = -x.position_I.z();
-      if (!(height_true > 0)) {
-        status = Status::kGroundContact;
-        break;
-      }
-      for (int i = 0; i < n; ++i) {
-        points_I.row(i) = p.target.points_m.row(i) + offset.transpose();
-        points_vel.row(i) = target_vel.transpose();
-      }
-      CameraPose pose{x.position_I, x.velocity_I, x.rpy, x.omega_B};
-      observe(ctl.camera, pose, points_I, points_vel, image);
-      for (int i = 0; i < n; ++i) {
-        if (!image.visible(i)) continue;
-        if (p.noise.pixel_std_px > 0) {
-          image.px(i, 0) += p.noise.pixel_std_px * Scalar(rng_px.normal());
-          image.px(i, 1) += p.noise.pixel_std_px * Scalar(rng_px.normal());
+      const long j = k / cam_div;
+      frame_dropped = happens(p.faults.frame_drop_probability);
+      if (!frame_dropped) {
+        current = (j * cam_div - latency <= 0) ? &capture0 : &ring[static_cast<std::size_t>(j) % ring_size];
+        status = supervised_outer_step(ctl, p.supervisor, current->input, camera_dt, supervisor, outer, report);
+        if (status != Status::kOk) break;
+        if (report.target_lost) out.events.push_back(Event{static_cast<double>(t), EventKind::kTargetLost});
+        if (report.target_reacquired) {
+          out.events.push_back(Event{static_cast<double>(t), EventKind::kTargetReacquired});
         }
-        if (p.noise.flow_std_px_s > 0) {
-          image.px_rate(i, 0) += p.noise.flow_std_px_s * Scalar(rng_flow.normal());
-          image.px_rate(i, 1) += p.noise.flow_std_px_s * Scalar(rng_flow.normal());
-        }
+        if (report.target_acquired) out.events.push_back(Event{static_cast<double>(t), EventKind::kTargetAcquired});
+        command = supervisor.command;
+      } else if (current == nullptr) {
+        // No frame yet at all: fly level at hover thrust until the first one arrives.
+        command.thrust_N = ctl.position.nominal_mass_kg * kGravity;
+        command.attitude_rad = Vec3(0, 0, ctl.position.yaw_setpoint_rad);
       }
-      if (image.visible_count < 3) {
-        status = Status::kTargetNotVisible;
-        break;
-      }
-      gather_visible(image, vision.features_px, vision.flow_px);
-      vision.rpy = rpy_meas;
-      vision.omega_B = gyro;
-      vision.height_m = height_true +
-                        (p.noise.altimeter_std_m > 0 ? p.noise.altimeter_std_m * Scalar(rng_alt.normal()) : 0);
-      if (!(vision.height_m > 0)) vision.height_m = std::numeric_limits<Scalar>::min();
-      status = outer_loop_step(ctl, vision, outer);
-      if (status != Status::kOk) break;
-      command = outer.command;
     }
 
     // (3) attitude loop.
@@ -194,7 +298,6 @@ void simulate(const SimulationParams& p, Trajectory& out) {
       status = attitude_step(ctl, rpy_meas, gyro, command, torque);
       if (status != Status::kOk) break;
     }
-
     // The run starts airborne: the rotors are spun up to the first command.
     if (k == 0 && p.actuator.model == ActuatorModel::kRotors) {
       rotor_speeds = mix(p.actuator.rotors, command.thrust_N, torque.torque_Nm);
@@ -202,6 +305,7 @@ void simulate(const SimulationParams& p, Trajectory& out) {
 
     // (4) record.
     if (k % rec_div == 0) {
+      const bool tracking = supervisor.mode == TrackingMode::kTracking && current != nullptr && supervisor.ever_tracked;
       out.t.push_back(static_cast<double>(t));
       push3(out.position, x.position_I);
       push3(out.velocity, x.velocity_I);
@@ -210,36 +314,32 @@ void simulate(const SimulationParams& p, Trajectory& out) {
       const Vec3 target_pos = shape_centroid + offset;
       push3(out.target_position, target_pos);
       push3(out.target_velocity, target_vel);
-      int j = 0;  // row in the compacted (visible) arrays
       for (int i = 0; i < n; ++i) {
-        if (image.visible(i)) {
-          out.features_px.push_back(image.px(i, 0));
-          out.features_px.push_back(image.px(i, 1));
-          out.virtual_features_px.push_back(outer.metrology.virtual_px(j, 0));
-          out.virtual_features_px.push_back(outer.metrology.virtual_px(j, 1));
-          ++j;
-        } else {
-          for (int c = 0; c < 2; ++c) {
-            out.features_px.push_back(kNaN);
-            out.virtual_features_px.push_back(kNaN);
-          }
+        for (int c = 0; c < 2; ++c) {
+          out.features_px.push_back(current != nullptr ? current->input.features_px(i, c) : kNaN);
+          out.virtual_features_px.push_back(tracking ? current->virtual_px(i, c) : kNaN);
         }
       }
-      out.centroid_px.push_back(outer.metrology.centroid_px.x());
-      out.centroid_px.push_back(outer.metrology.centroid_px.y());
-      out.radius_px.push_back(outer.metrology.radius_px);
-      push3(out.rel_position_est, outer.metrology.delta_xi_I);
+      const Vec3 nan3 = Vec3::Constant(std::numeric_limits<Scalar>::quiet_NaN());
+      out.centroid_px.push_back(tracking ? outer.metrology.centroid_px.x() : kNaN);
+      out.centroid_px.push_back(tracking ? outer.metrology.centroid_px.y() : kNaN);
+      out.radius_px.push_back(tracking ? outer.metrology.radius_px : kNaN);
+      push3(out.rel_position_est, tracking ? outer.metrology.delta_xi_I : nan3);
       push3(out.rel_position_true,
             x.position_I - Vec3(target_pos.x(), target_pos.y(), -out.desired_height_m));
-      push3(out.rel_velocity_est, outer.velocity.delta_v_I);
+      push3(out.rel_velocity_est, tracking ? outer.velocity.delta_v_I : nan3);
       push3(out.rel_velocity_true, x.velocity_I - target_vel);
       out.height_error.push_back(-x.position_I.z() - out.desired_height_m);
       out.thrust.push_back(command.thrust_N);
       push3(out.torque, torque.torque_Nm);
       push3(out.attitude_cmd, command.attitude_rad);
       for (int r = 0; r < 4; ++r) out.rotor_speeds.push_back(rotor_speeds(r));
-      out.switching_outer.push_back(command.inside_boundary ? 1 : 0);
+      out.switching_outer.push_back(tracking && command.inside_boundary ? 1 : 0);
       out.switching_inner.push_back(torque.inside_boundary ? 1 : 0);
+      out.tracking_mode.push_back(static_cast<std::uint8_t>(supervisor.mode));
+      out.features_rejected.push_back(static_cast<std::uint8_t>(report.features_rejected));
+      out.height_rejected.push_back(report.height_rejected ? 1 : 0);
+      out.frame_dropped.push_back(frame_dropped ? 1 : 0);
       ++out.samples;
     }
     out.end_time_s = static_cast<double>(t);
@@ -259,6 +359,7 @@ void simulate(const SimulationParams& p, Trajectory& out) {
       break;
     }
   }
+  if (status == Status::kOk && supervisor.mode != TrackingMode::kTracking) status = Status::kTargetNotVisible;
   out.status = status;
 }
 

@@ -31,7 +31,7 @@ const char* status_message(Status status) noexcept {
     case Status::kCollinearFeatures: return "the target features are collinear";
     case Status::kRankDeficient: return "the velocity-estimation matrix is rank deficient";
     case Status::kSingularAttitude: return "attitude at the Euler singularity (|cos pitch| ~ 0)";
-    case Status::kTargetNotVisible: return "fewer than 3 target features are visible";
+    case Status::kTargetNotVisible: return "the target is not tracked: fewer than 3 usable features, or a degenerate (collinear, coincident) view";
     case Status::kDiverged: return "the simulated state diverged";
     case Status::kGroundContact: return "the UAV reached the target plane (height <= 0)";
   }

@@ -1,5 +1,6 @@
 #include "uavtrack/target.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace uavtrack {
@@ -10,8 +11,14 @@ Check TargetParams::validate() const noexcept {
       .require(points_m.allFinite(), "points_m", "finite", 0.0)
       .require(points_m.col(2).cwiseAbs().maxCoeff() == 0, "points_m", "on the plane z = 0",
                points_m.col(2).cwiseAbs().maxCoeff())
-      .require(static_cast<int>(path) >= 0 && static_cast<int>(path) <= 4, "path",
-               "0..4 (static, circle, s, line, constant velocity)", static_cast<double>(static_cast<int>(path)))
+      .require(static_cast<int>(path) >= 0 && static_cast<int>(path) <= 5, "path",
+               "0..5 (static, circle, s, line, constant velocity, escape)",
+               static_cast<double>(static_cast<int>(path)))
+      .require(std::isfinite(escape_start_s), "escape_start_s", "finite", escape_start_s)
+      .require(std::isfinite(escape_accel_mps2), "escape_accel_mps2", "finite", escape_accel_mps2)
+      .require(std::isfinite(escape_time_s) && escape_time_s >= 0, "escape_time_s", "finite and >= 0",
+               escape_time_s)
+      .require(std::isfinite(escape_heading_rad), "escape_heading_rad", "finite", escape_heading_rad)
       .require(std::isfinite(speed_mps), "speed_mps", "finite", speed_mps)
       .require(std::isfinite(radius_m) && radius_m > 0, "radius_m", "finite and > 0", radius_m)
       .require(std::isfinite(amplitude_m), "amplitude_m", "finite", amplitude_m)
@@ -48,6 +55,25 @@ void target_motion(const TargetParams& p, Scalar t, Vec3& offset, Vec3& velocity
       velocity = Vec3(p.velocity_mps.x(), p.velocity_mps.y(), 0);
       offset = velocity * t;
       return;
+    case TargetPath::kEscape: {
+      // Speed profile: a triangle of height a T/2 over [t0, t0 + T]; distance a T^2 / 4.
+      const Scalar half = Scalar(0.5) * p.escape_time_s, a = p.escape_accel_mps2;
+      const Scalar tau = std::clamp(t - p.escape_start_s, Scalar(0), p.escape_time_s);
+      Scalar distance, speed;
+      if (tau <= half) {
+        distance = Scalar(0.5) * a * tau * tau;
+        speed = a * tau;
+      } else {
+        const Scalar r = p.escape_time_s - tau;  // time left
+        distance = a * half * half - Scalar(0.5) * a * r * r;
+        speed = a * r;
+      }
+      if (t >= p.escape_start_s + p.escape_time_s) speed = 0;
+      const Vec3 dir(std::cos(p.escape_heading_rad), std::sin(p.escape_heading_rad), 0);
+      offset = distance * dir;
+      velocity = speed * dir;
+      return;
+    }
     case TargetPath::kStatic:
       break;
   }

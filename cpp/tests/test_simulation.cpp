@@ -1,6 +1,7 @@
 // The closed loop in C++: the simulation's end statuses, determinism, and the batch runner.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "uavtrack/batch.hpp"
@@ -48,15 +49,43 @@ TEST(Simulation, RecordsEveryFieldWithTheDocumentedWidths) {
   EXPECT_DOUBLE_EQ(tr.t[T - 1], 1.0);
 }
 
-TEST(Simulation, TargetLeavingTheFieldOfViewEndsTheRunWithAStatus) {
+TEST(Simulation, EscapingTargetIsLostAndReacquired) {
+  SimulationParams p;  // the Python preset "escape"
+  p.duration_s = 40;
+  p.controller.camera.enforce_fov = true;
+  p.controller.position.max_tilt_rad = Scalar(0.35);
+  p.controller.metrology.sigma = Scalar(0.6);
+  p.target.path = TargetPath::kEscape;
+  p.initial.position_I = Vec3(0, 0, Scalar(-2.5));
+  Trajectory tr;
+  simulate(p, tr);
+  ASSERT_EQ(tr.status, Status::kOk);
+  ASSERT_GE(tr.events.size(), 2u);
+  EXPECT_EQ(tr.events.front().kind, EventKind::kTargetLost);
+  EXPECT_GT(tr.events.front().t_s, p.target.escape_start_s);
+  EXPECT_EQ(tr.events.back().kind, EventKind::kTargetReacquired);
+  EXPECT_EQ(tr.tracking_mode.back(), static_cast<std::uint8_t>(TrackingMode::kTracking));
+  for (double x : tr.thrust) ASSERT_TRUE(std::isfinite(x));
+  for (double x : tr.torque) ASSERT_TRUE(std::isfinite(x));
+  for (double x : tr.attitude_cmd) ASSERT_TRUE(std::isfinite(x));
+  const std::size_t last = tr.samples - 1;
+  EXPECT_LT(std::hypot(tr.rel_position_true[3 * last], tr.rel_position_true[3 * last + 1]), 0.2);
+}
+
+TEST(Simulation, NeverSeenTargetIsSearchedForWithoutNaN) {
   SimulationParams p;
-  p.duration_s = 5;
+  p.duration_s = 10;
   p.controller.camera.enforce_fov = true;
   p.initial.position_I = Vec3(1, 2, -3);  // the paper's start: the target is outside the image
   Trajectory tr;
   simulate(p, tr);
-  EXPECT_EQ(tr.status, Status::kTargetNotVisible);
-  EXPECT_EQ(tr.samples, 0u);
+  EXPECT_EQ(tr.tracking_mode.front(), static_cast<std::uint8_t>(TrackingMode::kSearch));
+  ASSERT_FALSE(tr.events.empty());
+  EXPECT_EQ(tr.events.front().kind, EventKind::kTargetAcquired);  // the climb brought it into view
+  double max_height = 0;
+  for (std::size_t i = 0; i < tr.samples; ++i) max_height = std::max(max_height, -tr.position[3 * i + 2]);
+  EXPECT_GT(max_height, 3.0);  // it climbed to widen the view
+  for (double x : tr.thrust) ASSERT_TRUE(std::isfinite(x));
 }
 
 TEST(Simulation, ThrustBelowWeightEndsWithoutNaN) {

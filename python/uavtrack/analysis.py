@@ -92,14 +92,19 @@ def settling_time(result: SimulationResult, threshold_m: float = SETTLING_THRESH
 
 
 def centroid_max_px(result: SimulationResult, start_s: float | None = None) -> float:
-    """Largest distance of the virtual centroid from the image centre in the window (px)."""
-    return float(np.max(np.linalg.norm(result.centroid_px[window_mask(result, start_s)], axis=1)))
+    """Largest distance of the virtual centroid from the image centre in the window, over the
+    samples where the target is tracked (px; NaN if it never is)."""
+    distance = np.linalg.norm(result.centroid_px[window_mask(result, start_s)], axis=1)
+    distance = distance[np.isfinite(distance)]  # NaN where the target is not tracked
+    return float(np.max(distance)) if len(distance) else float("nan")
 
 
 def velocity_estimate_rms(result: SimulationResult, start_s: float | None = None) -> float:
-    """RMS of |dv_est - dv_true| in the window (m/s)."""
+    """RMS of |dv_est - dv_true| in the window, over the tracked samples (m/s; NaN if none)."""
     err = (result.rel_velocity_est - result.rel_velocity_true)[window_mask(result, start_s)]
-    return float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
+    sq = np.sum(err**2, axis=1)
+    sq = sq[np.isfinite(sq)]  # estimates are NaN where the target is not tracked
+    return float(np.sqrt(np.mean(sq))) if len(sq) else float("nan")
 
 
 def tracking_rms(result: SimulationResult, start_s: float | None = None) -> float:
@@ -130,4 +135,8 @@ def summary(result: SimulationResult, start_s: float | None = None) -> dict[str,
     out["centroid_max_px"] = centroid_max_px(result, start_s) if stats else None
     out["velocity_estimate_rms_mps"] = velocity_estimate_rms(result, start_s) if stats else None
     out["tracking_rms_m"] = tracking_rms(result, start_s) if stats else None
+    out["events"] = [{"t": round(float(e["t"]), 6), "kind": e["kind"]} for e in result.events]
+    out["nan_in_commands"] = result.nan_in_commands
+    out["time_tracking_fraction"] = float(np.mean(result.tracking_mode == 0)) if len(result.t) else 0.0
+    out["features_rejected_total"] = int(np.sum(result.features_rejected))
     return out

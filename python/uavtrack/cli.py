@@ -53,6 +53,10 @@ def _parser() -> argparse.ArgumentParser:
     t2.add_argument("--duration", type=float, default=60.0, metavar="S", help="seconds per run (default 60)")
     t2.add_argument("--json", action="store_true", help='print {"rows": [...]}')
 
+    from uavtrack import campaign
+
+    campaign.add_cli_parser(sub)
+
     gains = sub.add_parser("gains", help="check the gain conditions (26)-(27), (48)-(49) of a preset")
     gains.add_argument("scenario", metavar="SCENARIO", nargs="?", default="hover")
     gains.add_argument("--json", action="store_true")
@@ -169,6 +173,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_run(args)
         if args.command == "table2":
             return _cmd_table2(args)
+        if args.command == "campaign":
+            from uavtrack import campaign
+
+            return campaign.run_cli(args)
         if args.command == "figures":
             from uavtrack.figures import generate
 

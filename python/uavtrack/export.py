@@ -38,6 +38,10 @@ CSV_COLUMNS: dict[str, tuple[str, tuple[str, ...]]] = {
     "rotor_speeds": ("rad/s", ("1", "2", "3", "4")),
     "switching_outer": ("bool", ("",)),
     "switching_inner": ("bool", ("",)),
+    "tracking_mode": ("0=tracking 1=hold 2=search", ("",)),
+    "features_rejected": ("count", ("",)),
+    "height_rejected": ("bool", ("",)),
+    "frame_dropped": ("bool", ("",)),
 }
 """Units and component names of every time-series field, in CSV column order."""
 
@@ -54,6 +58,7 @@ def save(result: SimulationResult, path: str | Path) -> Path:
         "status": result.status,
         "message": result.message,
         "scenario": result.scenario.to_dict(),
+        "events": result.events,
     }
     with path.open("wb") as f:
         np.savez_compressed(f, **arrays, meta=np.array(json.dumps(meta)))
@@ -82,6 +87,7 @@ def load(path: str | Path) -> SimulationResult:
         desired_height=float(meta["desired_height"]),
         status=str(meta["status"]),
         message=str(meta["message"]),
+        events=list(meta["events"]),
         scenario=Scenario(**meta["scenario"]),
     )
 
@@ -127,6 +133,7 @@ def to_dict(result: SimulationResult) -> dict[str, Any]:
 
     out: dict[str, Any] = {name: getattr(result, name).tolist() for name in ARRAY_FIELDS}
     out.update(
+        events=result.events,
         desired_height=result.desired_height,
         status=result.status,
         message=result.message,

@@ -107,6 +107,28 @@ def track_line(**overrides: Any) -> Scenario:
     return _tracking("track-line", "line", **overrides)
 
 
+REALISTIC_LIMITS: dict[str, Any] = {"enforce_fov": True, "max_tilt_rad": 0.35, "sigma": 0.6}
+"""A real camera: the field of view enforced, a tilt limit (20 degrees), and a smaller
+observation circle (sigma = 0.6, so z_d = 2.84 m for the rectangle). A tilt moves the image
+by f tan(tilt) (78 px at 20 degrees in a 120 px high image), so with sigma = 1 the target,
+which then fills 80 of those 120 px, leaves the view at the first correction."""
+
+
+def escape(**overrides: Any) -> Scenario:
+    """The target escapes: field of view on; at t = 5 s the rectangle dashes 2.25 m north (1 m/s^2
+    for 1.5 s, then braking), leaves the view and stops. The supervisor steers back on the last
+    estimate, then levels and climbs until the whole target is in view again, and tracking
+    resumes."""
+    return hover(
+        name="escape",
+        target_path="escape",
+        initial_position=(0.0, 0.0, -2.5),
+        duration_s=40.0,
+        notes="issue 7: target loss and reacquisition",
+        **REALISTIC_LIMITS,
+    ).replace(**overrides)
+
+
 PRESETS: dict[str, Callable[..., Scenario]] = {
     "hover": hover,
     "hover-irregular": hover_irregular,
@@ -115,6 +137,7 @@ PRESETS: dict[str, Callable[..., Scenario]] = {
     "track-circle": track_circle,
     "track-s": track_s,
     "track-line": track_line,
+    "escape": escape,
 }
 """Command-line names of the presets."""
 

@@ -132,6 +132,33 @@ class Scenario:
     target_angular_rate_rad_s: float = 0.2
     target_turn_time_s: float = 20.0
     target_velocity_mps: Vector3 = (0.0, 0.0, 0.0)
+    escape_start_s: float = 5.0
+    escape_accel_mps2: float = 1.0
+    escape_time_s: float = 3.0
+    escape_heading_rad: float = 0.0
+    # supervisor: measurement gates and the behaviour when the target is lost (supervisor.hpp)
+    loss_hold_time_s: float = 0.5
+    loss_climb_rate_mps: float = 0.5
+    loss_max_height_m: float = 15.0
+    loss_climb_gain: float = 2.0
+    loss_climb_gain_i: float = 2.0
+    gate_margin_px: float = 20.0
+    gate_max_flow_px_s: float = 2000.0
+    gate_max_feature_jump_px: float = 20.0
+    gate_max_height_rate_mps: float = 5.0
+    climb_rate_filter_s: float = 0.1
+    reacquire_all_features: bool = True
+    reacquire_margin_px: float = 25.0
+    # sensor faults (probabilities per camera frame; off by default)
+    frame_drop_probability: float = 0.0
+    camera_latency_s: float = 0.0
+    feature_nan_probability: float = 0.0
+    feature_outlier_probability: float = 0.0
+    feature_outlier_px: float = 50.0
+    altimeter_spike_probability: float = 0.0
+    altimeter_spike_m: float = 3.0
+    altimeter_dropout_probability: float = 0.0
+    gyro_bias_rad_s: Vector3 = (0.0, 0.0, 0.0)
     # sensor noise (standard deviations) and the seed of every random draw
     pixel_std_px: float = 0.0
     flow_std_px_s: float = 0.0

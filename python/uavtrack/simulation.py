@@ -13,6 +13,9 @@ import numpy as np
 from uavtrack import _core, export
 from uavtrack.scenario import Scenario
 
+TRACKING_MODES = ("tracking", "hold", "search")
+"""Names of the supervisor modes, indexed by SimulationResult.tracking_mode."""
+
 ARRAY_FIELDS: tuple[str, ...] = (
     "t",
     "position",
@@ -36,6 +39,10 @@ ARRAY_FIELDS: tuple[str, ...] = (
     "rotor_speeds",
     "switching_outer",
     "switching_inner",
+    "tracking_mode",
+    "features_rejected",
+    "height_rejected",
+    "frame_dropped",
 )
 """Names of the time-series fields of :class:`SimulationResult` (first axis time)."""
 
@@ -63,6 +70,12 @@ class SimulationResult:
         attitude_cmd: (T, 3) (phi_d, theta_d, psi_d) (rad).
         rotor_speeds: (T, 4) rotor speeds (rad/s); zeros with the ideal actuator.
         switching_outer, switching_inner: (T,) bool, |s| < eps in the position / attitude loop.
+        tracking_mode: (T,) uint8 supervisor mode: 0 tracking, 1 hold (just lost), 2 search
+            (level and climb); see TRACKING_MODES. Estimates are NaN where the mode is not 0.
+        features_rejected: (T,) uint8 feature rows dropped by the gates in the last frame.
+        height_rejected, frame_dropped: (T,) bool, the last altimeter reading was rejected /
+            the last camera frame was lost.
+        events: list of {"t": s, "kind": "target_lost" | "target_reacquired" | "target_acquired"}.
         desired_height: true z_d from the target geometry (m).
         status: "ok" or why the run stopped early ("target_not_visible", "diverged", ...).
         message: a human-readable status with the time it happened.
@@ -92,6 +105,11 @@ class SimulationResult:
     rotor_speeds: np.ndarray
     switching_outer: np.ndarray
     switching_inner: np.ndarray
+    tracking_mode: np.ndarray
+    features_rejected: np.ndarray
+    height_rejected: np.ndarray
+    frame_dropped: np.ndarray
+    events: list
     desired_height: float
     status: str
     message: str
@@ -101,6 +119,11 @@ class SimulationResult:
     def ok(self) -> bool:
         """Whether the run completed its full duration."""
         return self.status == "ok"
+
+    @property
+    def nan_in_commands(self) -> bool:
+        """Whether any commanded thrust, torque or attitude is not finite (never, by design)."""
+        return not all(np.isfinite(a).all() for a in (self.thrust, self.torque, self.attitude_cmd))
 
     @property
     def duration(self) -> float:

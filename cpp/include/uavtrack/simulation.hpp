@@ -15,6 +15,7 @@
 #include "uavtrack/controller.hpp"
 #include "uavtrack/quadrotor.hpp"
 #include "uavtrack/status.hpp"
+#include "uavtrack/supervisor.hpp"
 #include "uavtrack/target.hpp"
 
 namespace uavtrack {
@@ -33,6 +34,36 @@ struct NoiseParams {
   [[nodiscard]] Check validate() const noexcept;
 };
 
+/// Sensor faults injected by the simulation (all off by default). Probabilities are per camera
+/// frame (per feature for the feature faults), drawn from their own seeded stream.
+struct FaultParams {
+  Scalar frame_drop_probability = 0;      ///< the whole camera frame is lost; the command is held
+  Scalar camera_latency_s = 0;            ///< image, altimeter and the IMU sample paired with them arrive this late (s), rounded to plant steps
+  Scalar feature_nan_probability = 0;     ///< a feature (pixel and flow) reads NaN
+  Scalar feature_outlier_probability = 0; ///< a feature jumps by feature_outlier_px in a random direction
+  Scalar feature_outlier_px = 50;         ///< size of an outlier jump (px), >= 0
+  Scalar altimeter_spike_probability = 0; ///< the altimeter reads altimeter_spike_m too much
+  Scalar altimeter_spike_m = 3;           ///< size of a spike (m)
+  Scalar altimeter_dropout_probability = 0;  ///< the altimeter reads NaN
+  Vec3 gyro_bias_rad_s = Vec3::Zero();    ///< constant gyro bias (rad/s)
+
+  [[nodiscard]] Check validate() const noexcept;
+};
+
+/// Why a run logs an event.
+enum class EventKind : int {
+  kTargetLost = 0,        ///< tracking -> hold
+  kTargetReacquired = 1,  ///< hold/search -> tracking
+  kTargetAcquired = 2,    ///< first sight of the target after a search from the start
+};
+
+const char* event_kind_name(EventKind kind) noexcept;
+
+struct Event {
+  double t_s = 0;
+  EventKind kind = EventKind::kTargetLost;
+};
+
 struct SimulationParams {
   Scalar duration_s = 20;
   Scalar plant_rate_hz = 1000;     ///< RK4 step rate
@@ -45,6 +76,8 @@ struct SimulationParams {
   ControllerParams controller{};
   TargetParams target{};
   NoiseParams noise{};
+  SupervisorParams supervisor{};   ///< gating and target-loss behaviour (supervisor.hpp)
+  FaultParams faults{};
   RigidBodyState initial{};        ///< paper Scenario 1 by default (set in the constructor)
   std::uint64_t stream = 0;        ///< run index for batches: noise streams come from (seed, stream)
 
@@ -84,6 +117,11 @@ struct Trajectory {
   std::vector<double> rotor_speeds;           ///< (T, 4) rad/s (zeros with the ideal actuator)
   std::vector<std::uint8_t> switching_outer;  ///< (T) |s| < eps
   std::vector<std::uint8_t> switching_inner;  ///< (T) |s'| < eps'
+  std::vector<std::uint8_t> tracking_mode;    ///< (T) TrackingMode of the supervisor
+  std::vector<std::uint8_t> features_rejected;  ///< (T) feature rows dropped by the gates (last frame)
+  std::vector<std::uint8_t> height_rejected;  ///< (T) the last altimeter reading was rejected
+  std::vector<std::uint8_t> frame_dropped;    ///< (T) the last camera frame was lost
+  std::vector<Event> events;                  ///< target lost / reacquired, in time order
   double desired_height_m = 0;                ///< true z_d from the target geometry
   Status status = Status::kOk;
   double end_time_s = 0;                      ///< time of the last simulated instant
@@ -93,10 +131,14 @@ struct Trajectory {
 /// distance of a point from the points' centroid), the set-point in constant-height mode.
 Scalar true_desired_height(const ControllerParams& controller, const TargetParams& target) noexcept;
 
-/// Runs one simulation. Parameters must be valid (SimulationParams::validate()); the result
-/// status tells how the run ended: kOk, or the failure that stopped it at end_time_s
-/// (kTargetNotVisible, kGroundContact, kSingularAttitude, kDiverged, ...). Samples recorded up
-/// to the end are kept. Throws only std::bad_alloc when the buffers cannot be allocated.
+/// Runs one simulation. Parameters must be valid (SimulationParams::validate()). The result
+/// status tells how the run ended: kOk; kTargetNotVisible when the run ends with the target
+/// lost (hold or search mode, see the events); or the failure that stopped it at end_time_s
+/// (kGroundContact, kSingularAttitude, kDiverged). A lost target does not stop the run: the
+/// supervisor holds, then levels and climbs, and tracking resumes when the target is seen
+/// again. Estimates (centroid, radius, rel_*_est, virtual features) are NaN in samples where
+/// the target is not tracked. Samples recorded up to the end are kept. Throws only
+/// std::bad_alloc when the buffers cannot be allocated.
 void simulate(const SimulationParams& params, Trajectory& out);
 
 }  // namespace uavtrack

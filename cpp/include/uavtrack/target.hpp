@@ -14,6 +14,8 @@ enum class TargetPath : int {
   kSPath = 2,              ///< (speed t, A sin wt)
   kLineTurn = 3,           ///< speed along +x, then along +y from turn_time_s
   kConstantVelocity = 4,   ///< velocity_mps t
+  kEscape = 5,             ///< at rest; from escape_start_s it accelerates along escape_heading_rad
+                           ///< for half of escape_time_s, brakes for the other half, and stops
 };
 
 /// The target's shape and motion. Defaults: the paper's static rectangle.
@@ -28,6 +30,10 @@ struct TargetParams {
   Scalar angular_rate_rad_s = Scalar(0.2);  ///< S path
   Scalar turn_time_s = 20;               ///< line with turn
   Vec3 velocity_mps = Vec3::Zero();      ///< constant velocity (z ignored)
+  Scalar escape_start_s = 5;             ///< escape: when it starts moving (s)
+  Scalar escape_accel_mps2 = Scalar(1);  ///< escape: acceleration, then braking (m/s^2)
+  Scalar escape_time_s = 3;              ///< escape: total time of the dash (s)
+  Scalar escape_heading_rad = 0;         ///< escape: direction in the NED plane (0 = north)
 
   [[nodiscard]] Check validate() const noexcept;
 };

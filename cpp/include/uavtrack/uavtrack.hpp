@@ -14,6 +14,7 @@
 #include "uavtrack/random.hpp"
 #include "uavtrack/simulation.hpp"
 #include "uavtrack/status.hpp"
+#include "uavtrack/supervisor.hpp"
 #include "uavtrack/switching.hpp"
 #include "uavtrack/target.hpp"
 #include "uavtrack/types.hpp"
