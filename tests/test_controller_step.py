@@ -312,7 +312,8 @@ def conditions(report) -> dict:
 
 def test_check_gains_paper_preset():
     sc = presets.hover()
-    report = ut.check_gains(sc.to_config())
+    with pytest.warns(ut.GainConditionWarning, match=r"\(26a\), \(26b\), \(27b\), \(48a\), \(48b\), \(49a\), \(49b\)"):
+        report = ut.check_gains(sc.to_config())
     conds = conditions(report)
     assert set(conds) == {"(26a)", "(26b)", "(27a)", "(27b)", "(48a)", "(48b)", "(49a)", "(49b)"}
     failing = {eq for eq, c in conds.items() if not c["satisfied"]}
@@ -370,7 +371,9 @@ def test_check_gains_all_satisfied_for_designed_gains():
     report = ut.check_gains(robust.to_config())
     assert report["all_satisfied"], [c for c in report["conditions"] if not c["satisfied"]]
     # The same gains fail (26b) for a larger force bound passed explicitly.
-    report = ut.check_gains(robust.to_config(), {"max_force_N": 2.0})
+    with pytest.warns(ut.GainConditionWarning, match=r"\(26b\)"):
+        report = ut.check_gains(robust.to_config(), {"max_force_N": 2.0})
     assert not conditions(report)["(26b)"]["satisfied"]
+    assert not ut.check_gains(robust.to_config(), {"max_force_N": 2.0}, warn=False)["all_satisfied"]
     with pytest.raises(ValueError, match="bogus"):
         ut.check_gains(robust.to_config(), {"bogus": 1.0})

@@ -8,6 +8,8 @@ Conventions: NED inertial frame, forward-right-down body frame, the camera frame
 body frame, ZYX Euler angles ``rpy = (roll, pitch, yaw)`` in rad, SI units, pixels ``(u, n)``.
 """
 
+from __future__ import annotations
+
 from uavtrack import _core, analysis, presets
 from uavtrack._core import (
     GRAVITY,
@@ -46,7 +48,32 @@ from uavtrack.scenario import IRREGULAR, RECTANGLE, Scenario
 from uavtrack.simulation import SimulationResult, simulate, simulate_batch
 
 Controller = _core.Controller
-check_gains = _core.check_gains
+
+
+class GainConditionWarning(UserWarning):
+    """The gains violate some of the paper's conditions (26)-(27), (48)-(49): Theorems 1-2 do
+    not cover them for the given uncertainty bounds."""
+
+
+def check_gains(config: dict, bounds: dict | None = None, *, warn: bool = True) -> dict:
+    """Check conditions (26)-(27), (48)-(49) of a scenario config (``Scenario.to_config()``)
+    for its own uncertainty (mass mismatch, disturbance bounds) or the given ``bounds``.
+    Returns ``{"conditions": [...], "all_satisfied", "bounds"}``; with ``warn``, issues a
+    :class:`GainConditionWarning` naming the violated conditions."""
+    import warnings
+
+    report = _core.check_gains(config, {} if bounds is None else bounds)
+    failed = [c["equation"] for c in report["conditions"] if not c["satisfied"]]
+    if warn and failed:
+        warnings.warn(
+            f"the gains violate conditions {', '.join(failed)}: the paper's theorems do not cover them "
+            "for these uncertainty bounds",
+            GainConditionWarning,
+            stacklevel=2,
+        )
+    return report
+
+
 gains_from_convergence_rate = _core.gains_from_convergence_rate
 lyapunov_value = _core.lyapunov_value
 
@@ -57,6 +84,7 @@ __all__ = [
     "RECTANGLE",
     "Camera",
     "Controller",
+    "GainConditionWarning",
     "ImageMeasurement",
     "Metrology",
     "MetrologyParams",
