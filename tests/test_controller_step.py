@@ -312,7 +312,9 @@ def conditions(report) -> dict:
 
 def test_check_gains_paper_preset():
     sc = presets.hover()
-    with pytest.warns(ut.GainConditionWarning, match=r"\(26a\), \(26b\), \(27b\), \(48a\), \(48b\), \(49a\), \(49b\)"):
+    with pytest.warns(
+        ut.GainConditionWarning, match=r"\(26a\), \(26b\), \(27b\), \(48a\), \(48b\), \(49a\), \(49b\)"
+    ):
         report = ut.check_gains(sc.to_config())
     conds = conditions(report)
     assert set(conds) == {"(26a)", "(26b)", "(27a)", "(27b)", "(48a)", "(48b)", "(49a)", "(49b)"}

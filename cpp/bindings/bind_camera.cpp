@@ -83,6 +83,7 @@ void bind_camera(py::module_& m) {
             }
             px.row(k) = uv.transpose();
           }
+          require_finite_result(px, "project");
           return to_numpy(px);
         },
         py::arg("points_C"), py::arg("camera") = Camera(),
@@ -105,6 +106,7 @@ void bind_camera(py::module_& m) {
             }
             rate.row(k) = pixel_velocity(camera, p.row(k).transpose(), pdot.row(k).transpose()).transpose();
           }
+          require_finite_result(rate, "pixel_velocity");
           return to_numpy(rate);
         },
         py::arg("points_C"), py::arg("velocities_C"), py::arg("camera") = Camera(),
@@ -133,6 +135,12 @@ void bind_camera(py::module_& m) {
           }
           ImageMeasurement out;
           observe(camera, pose, P, Pdot, out);  // inputs checked above: cannot fail
+          for (Eigen::Index k = 0; k < out.visible.size(); ++k) {
+            if (out.visible(k) && !(out.px.row(k).allFinite() && out.px_rate.row(k).allFinite())) {
+              throw py::value_error("observe: the image of points_I[" + std::to_string(k) +
+                                    "] is not finite (an input is too large or too small)");
+            }
+          }
           return out;
         },
         py::arg("points_I"), py::arg("position"), py::arg("rpy"),
@@ -152,6 +160,7 @@ void bind_camera(py::module_& m) {
           if (reproject_features(camera, px, angles.x(), angles.y(), v_px, &bad) != Status::kOk) {
             raise_behind_virtual(px, bad, angles);
           }
+          require_finite_result(v_px, "reproject_to_virtual");
           return to_numpy(v_px);
         },
         py::arg("features_px"), py::arg("rpy"), py::arg("camera") = Camera(),
@@ -169,6 +178,9 @@ void bind_camera(py::module_& m) {
             one.row(0) = px.transpose();
             raise_behind_virtual(one, 0, angles);
           }
+          require_finite_result(proj.v_px, "reprojection_jacobians");
+          require_finite_result(proj.J_v_px, "reprojection_jacobians");
+          require_finite_result(proj.J_v_rp, "reprojection_jacobians");
           return py::make_tuple(vec_to_numpy<2>(proj.v_px), Eigen::Matrix2d(proj.J_v_px.cast<double>()),
                                 Eigen::Matrix2d(proj.J_v_rp.cast<double>()));
         },
@@ -193,6 +205,8 @@ void bind_camera(py::module_& m) {
           if (virtual_feature_velocities(camera, px, rate, angles, omega, v_px, v_rate, &bad) != Status::kOk) {
             raise_behind_virtual(px, bad, angles);
           }
+          require_finite_result(v_px, "virtual_feature_velocities");
+          require_finite_result(v_rate, "virtual_feature_velocities");
           return py::make_tuple(to_numpy(v_px), to_numpy(v_rate));
         },
         py::arg("features_px"), py::arg("flow_px"), py::arg("rpy"), py::arg("body_rates"),

@@ -29,7 +29,9 @@ void bind_frames(py::module_& m) {
             throw py::value_error("rpy pitch = " + format_value(angles.y()) +
                                   " rad is at the Euler singularity (|cos(pitch)| < 1e-6)");
           }
-          return Eigen::Matrix3d(euler_rate_matrix(angles).cast<double>());
+          const Mat3 W = euler_rate_matrix(angles);
+          require_finite_result(W, "euler_rate_matrix");
+          return Eigen::Matrix3d(W.cast<double>());
         },
         py::arg("rpy"), "W(Phi) of paper eq. (3): Euler rates = W @ body rates.");
   m.def("euler_rates",
@@ -40,12 +42,15 @@ void bind_frames(py::module_& m) {
             throw py::value_error("rpy pitch = " + format_value(angles.y()) +
                                   " rad is at the Euler singularity (|cos(pitch)| < 1e-6)");
           }
+          require_finite_result(rates, "euler_rates");
           return vec_to_numpy<3>(rates);
         },
         py::arg("rpy"), py::arg("body_rates"), "Euler rates (rad/s) from body rates (rad/s), eq. (2).");
   m.def("body_rates_from_euler_rates",
         [](const py::object& rpy, const py::object& rpy_rate) {
-          return vec_to_numpy<3>(body_rates_from_euler_rates(to_vec3(rpy, "rpy"), to_vec3(rpy_rate, "rpy_rate")));
+          const Vec3 w = body_rates_from_euler_rates(to_vec3(rpy, "rpy"), to_vec3(rpy_rate, "rpy_rate"));
+          require_finite_result(w, "body_rates_from_euler_rates");
+          return vec_to_numpy<3>(w);
         },
         py::arg("rpy"), py::arg("rpy_rate"), "Body rates (rad/s) from Euler rates (rad/s).");
   m.def("wrap_angle", [](double a) { return static_cast<double>(wrap_angle(require_finite(a, "angle"))); },

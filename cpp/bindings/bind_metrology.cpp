@@ -100,6 +100,8 @@ void bind_metrology(py::module_& m) {
           Metrology out;
           const Status status = measure(camera, params, px, angles, static_cast<Scalar>(height), out);
           if (status != Status::kOk) raise_status(status, "features_px", px, out.bad_index, height, angles);
+          require_finite_result(out.delta_xi_I, "measure");
+          require_finite_result(out.virtual_px, "measure");
           return out;
         },
         py::arg("features_px"), py::arg("rpy"), py::arg("height"), py::arg("camera") = Camera(),
@@ -119,6 +121,8 @@ void bind_metrology(py::module_& m) {
           if (status != Status::kOk) {
             raise_status(status, "virtual_px", v_px, out.bad_index, height, Vec3::Zero());
           }
+          require_finite_result(out.rho_V, "measure_virtual");
+          require_finite_result(out.delta_xi_I, "measure_virtual");
           return out;
         },
         py::arg("virtual_px"), py::arg("height"), py::arg("yaw"), py::arg("camera") = Camera(),
@@ -168,6 +172,8 @@ void bind_metrology(py::module_& m) {
       throw py::error_already_set();
     }
     if (status != Status::kOk) raise_status(status, name, features, e.bad_index, height, rpy, 2);
+    require_finite_result(e.delta_v_I, name);
+    require_finite_result(e.singular_values, name);
     return e;
   };
 
@@ -233,6 +239,8 @@ void bind_metrology(py::module_& m) {
             L_v.middleRows<2>(2 * k) = Lk.cast<double>();
             L_psi.segment<2>(2 * k) = Lpsi.cast<double>();
           }
+          require_finite_result(L_v, "interaction_matrix");
+          require_finite_result(L_psi, "interaction_matrix");
           return py::make_tuple(L_v, L_psi);
         },
         py::arg("virtual_px"), py::arg("height"), py::arg("camera") = Camera(),

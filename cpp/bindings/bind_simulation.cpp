@@ -24,12 +24,34 @@ struct Field {
 };
 
 double as_double(const py::handle& v, const char* key) {
-  if (py::isinstance<py::bool_>(v) || !(py::isinstance<py::float_>(v) || py::isinstance<py::int_>(v) ||
-                                        py::hasattr(v, "__float__"))) {
-    throw py::type_error(std::string(key) + " must be a number, got " +
-                         std::string(py::str(py::type::handle_of(v).attr("__name__"))));
+  const bool complex = py::module_::import("numpy").attr("iscomplexobj")(v).cast<bool>();
+  if (py::isinstance<py::bool_>(v) || complex ||
+      !(py::isinstance<py::float_>(v) || py::isinstance<py::int_>(v) || py::hasattr(v, "__float__"))) {
+    throw py::type_error(std::string(key) + " must be a real number, got " +
+                         std::string(py::str(py::type::handle_of(v).attr("__name__"))) + " " +
+                         std::string(py::repr(v)));
   }
-  return v.cast<double>();
+  const double x = PyFloat_AsDouble(v.ptr());
+  if (PyErr_Occurred()) {
+    const bool overflow = PyErr_ExceptionMatches(PyExc_OverflowError);
+    PyErr_Clear();
+    if (overflow) throw py::value_error(std::string(key) + " = " + std::string(py::repr(v)) + " does not fit a double");
+    throw py::type_error(std::string(key) + " must be a real number, got " + std::string(py::repr(v)));
+  }
+  return x;
+}
+
+/// A non-negative integer that fits 64 bits.
+std::uint64_t as_uint64(const py::handle& v, const std::string& key) {
+  if (!py::isinstance<py::int_>(v) || py::isinstance<py::bool_>(v)) {
+    throw py::type_error(key + " must be a non-negative integer, got " + std::string(py::repr(v)));
+  }
+  const unsigned long long x = PyLong_AsUnsignedLongLong(v.ptr());
+  if (PyErr_Occurred()) {
+    PyErr_Clear();
+    throw py::value_error(key + " must be an integer in [0, 2**64 - 1], got " + std::string(py::repr(v)));
+  }
+  return static_cast<std::uint64_t>(x);
 }
 
 template <typename T>
@@ -198,12 +220,7 @@ const std::vector<Field>& fields() {
       UAVTRACK_SCALAR("attitude_std_rad", "noise", "attitude_std_rad", noise.attitude_std_rad),
       UAVTRACK_SCALAR("altimeter_std_m", "noise", "altimeter_std_m", noise.altimeter_std_m),
       Field{"seed", "noise", "seed",
-            [](SimulationParams& p, const py::handle& v) {
-              if (!py::isinstance<py::int_>(v) || py::isinstance<py::bool_>(v) || v.cast<py::int_>() < py::int_(0)) {
-                throw py::value_error("seed must be a non-negative integer, got " + std::string(py::repr(v)));
-              }
-              p.noise.seed = v.cast<std::uint64_t>();
-            }},
+            [](SimulationParams& p, const py::handle& v) { p.noise.seed = as_uint64(v, "seed"); }},
   };
   return kFields;
 }
@@ -222,7 +239,11 @@ SimulationParams params_from(const py::dict& config) {
       if (key == f.key) field = &f;
     }
     if (field == nullptr) throw py::value_error("unknown scenario field '" + key + "'");
-    field->set(p, value);
+    try {
+      field->set(p, value);
+    } catch (const py::cast_error&) {
+      throw py::type_error(key + " has a value of an unsupported type: " + std::string(py::repr(value)));
+    }
   }
   const Check check = p.validate();
   if (!check.ok()) {
@@ -332,6 +353,9 @@ class PyController {
     in.height_m = require_positive(height, "height");
     OuterLoopResult out;
     const Status status = outer_loop_step(params_, in, out);
+    if (status == Status::kNonFinite) {
+      throw py::value_error("outer loop: the command would not be finite (inputs too large or not finite)");
+    }
     if (status != Status::kOk) {
       throw py::value_error(std::string("outer loop: ") + status_message(status) + " (features_px with " +
                             std::to_string(in.features_px.rows()) + " rows)");
@@ -345,14 +369,19 @@ class PyController {
 
   py::dict position_step(const py::object& delta_xi, const py::object& delta_v) const {
     PositionCommand out;
-    position_loop(params_.position, to_vec3(delta_xi, "delta_xi"), to_vec3(delta_v, "delta_v"), out);
+    if (position_loop(params_.position, to_vec3(delta_xi, "delta_xi"), to_vec3(delta_v, "delta_v"), out) !=
+        Status::kOk) {
+      throw py::value_error("position loop: the command would not be finite (delta_xi or delta_v too large)");
+    }
     return command_to_python(out);
   }
 
   py::dict attitude_step_py(const py::object& rpy, const py::object& body_rates, const py::object& rpy_cmd) const {
     TorqueCommand out;
-    attitude_loop(params_.attitude, to_vec3(rpy, "rpy"), to_vec3(body_rates, "body_rates"),
-                  to_vec3(rpy_cmd, "rpy_cmd"), out);
+    if (attitude_loop(params_.attitude, to_vec3(rpy, "rpy"), to_vec3(body_rates, "body_rates"),
+                      to_vec3(rpy_cmd, "rpy_cmd"), out) != Status::kOk) {
+      throw py::value_error("attitude loop: the torque would not be finite (body_rates or angles too large)");
+    }
     py::dict d;
     d["torque"] = vec_to_numpy<3>(out.torque_Nm);
     d["s"] = vec_to_numpy<3>(out.s);
@@ -410,8 +439,9 @@ void bind_simulation(py::module_& m) {
             } catch (const py::cast_error&) {
               throw py::type_error(where + "must be a dict (Scenario.to_config())");
             }
-            runs.back().stream =
-                streams.is_none() ? static_cast<std::uint64_t>(i) : py::list(streams)[i].cast<std::uint64_t>();
+            runs.back().stream = streams.is_none()
+                                     ? static_cast<std::uint64_t>(i)
+                                     : as_uint64(py::list(streams)[i], "streams[" + std::to_string(i) + "]");
           }
           std::vector<Trajectory> out;
           {
@@ -441,6 +471,7 @@ void bind_simulation(py::module_& m) {
   m.def("gains_from_convergence_rate",
         [](double alpha) {
           const ConvergenceGains g = gains_from_convergence_rate(require_positive(alpha, "alpha"));
+          if (!std::isfinite(g.k_L)) throw py::value_error("alpha = " + format_value(alpha) + " is too large (k_L = 4 alpha^3 overflows)");
           py::dict d;
           d["k_P"] = static_cast<double>(g.k_P);
           d["k_D"] = static_cast<double>(g.k_D);
@@ -460,13 +491,21 @@ void bind_simulation(py::module_& m) {
             return a;
           };
           const ConvergenceGains g = gains_from_convergence_rate(require_positive(alpha, "alpha"));
+          if (!std::isfinite(g.k_L)) throw py::value_error("alpha = " + format_value(alpha) + " is too large (k_L = 4 alpha^3 overflows)");
           const Array xi = as_rows(delta_xi, "delta_xi"), v = as_rows(delta_v, "delta_v");
+          for (const auto& [arr, name] : {std::pair<const Array&, const char*>{xi, "delta_xi"}, {v, "delta_v"}}) {
+            const auto view = arr.unchecked<2>();
+            for (py::ssize_t i = 0; i < arr.shape(0); ++i)
+              for (py::ssize_t c = 0; c < 3; ++c)
+                if (!std::isfinite(view(i, c))) throw py::value_error(std::string(name) + "[" + std::to_string(i) + "] is not finite");
+          }
           if (xi.shape(0) != v.shape(0)) throw py::value_error("delta_xi and delta_v must have the same length");
           py::array_t<double> out(xi.shape(0));
           const auto X = xi.unchecked<2>(), V = v.unchecked<2>();
           for (py::ssize_t i = 0; i < xi.shape(0); ++i) {
             out.mutable_at(i) = static_cast<double>(lyapunov_value(
                 g, Vec3(X(i, 0), X(i, 1), X(i, 2)), Vec3(V(i, 0), V(i, 1), V(i, 2))));
+            if (!std::isfinite(out.at(i))) throw py::value_error("V overflows at row " + std::to_string(i) + ": the errors or alpha are too large");
           }
           return out;
         },

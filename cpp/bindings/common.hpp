@@ -132,6 +132,14 @@ inline void raise_if_invalid(const Check& check, const char* prefix) {
                         ", got " + format_value(check.value));
 }
 
+/// Raises ValueError when a result is not finite: an input too large or too small for doubles.
+template <typename Matrix>
+void require_finite_result(const Matrix& m, const std::string& what) {
+  if (!m.allFinite()) {
+    throw py::value_error(what + ": the result is not finite (an input is too large or too small)");
+  }
+}
+
 /// NumPy copies of core types.
 template <typename Points>
 py::array_t<double> to_numpy(const Points& points) {

@@ -37,6 +37,7 @@ Status attitude_loop(const AttitudeLoopParams& params, const Vec3& rpy, const Ve
   if (params.robust) {
     tau -= params.K_eps_Nm.cwiseProduct(switching_function(params.switching, params.epsilon, s));
   }
+  if (!tau.allFinite()) return Status::kNonFinite;  // overflow: keep the last command
   out.torque_Nm = tau.cwiseMax(-params.max_torque_Nm).cwiseMin(params.max_torque_Nm);
   out.s = s;
   out.inside_boundary = inside_boundary_layer(params.switching, params.epsilon, s);

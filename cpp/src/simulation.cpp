@@ -95,6 +95,8 @@ Check SimulationParams::validate() const noexcept {
                "> 0 and a divisor of plant_rate_hz", record_rate_hz)
       .require(static_cast<double>(duration_s) * static_cast<double>(record_rate_hz) <= kMaxSamples,
                "duration_s", "such that duration_s * record_rate_hz <= 5e7 samples", duration_s)
+      .require(static_cast<double>(duration_s) * static_cast<double>(plant_rate_hz) <= kMaxSteps,
+               "duration_s", "such that duration_s * plant_rate_hz <= 1e10 plant steps", duration_s)
       .require(initial.position_I.allFinite(), "initial.position_I", "finite", initial.position_I.sum())
       .require(initial.velocity_I.allFinite(), "initial.velocity_I", "finite", initial.velocity_I.sum())
       .require(initial.rpy.allFinite() && std::abs(std::cos(initial.rpy.y())) > kMinCosPitch,

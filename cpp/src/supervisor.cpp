@@ -75,13 +75,15 @@ bool gate_height(const SupervisorParams& sp, Scalar measured, Scalar dt, Supervi
 // altimeter-derived climb rate (the integral absorbs the mass mismatch; it is bounded).
 PositionCommand search_command(const ControllerParams& params, const SupervisorParams& sp, Scalar dt,
                                SupervisorState& s) noexcept {
+  if (!std::isfinite(s.climb_rate_mps)) s.climb_rate_mps = 0;
   const PositionLoopParams& pl = params.position;
   const Scalar target_rate = s.height_m < sp.max_height_m ? sp.climb_rate_mps : Scalar(0);
   const Scalar error = target_rate - s.climb_rate_mps;
   const Scalar limit = Scalar(0.5) * kGravity;  // the integral may add at most g/2
   s.climb_integral = std::clamp(s.climb_integral + sp.climb_gain_i * error * dt, -limit, limit);
   const Scalar thrust = pl.nominal_mass_kg * (kGravity + sp.climb_gain * error + s.climb_integral);
-  PositionCommand c;
+  PositionCommand c = s.command;  // an overflowing thrust keeps the last one
+  if (!std::isfinite(thrust)) return c;
   c.thrust_N = std::clamp(thrust, pl.min_vertical_N, pl.max_thrust_N);
   c.attitude_rad = Vec3(0, 0, pl.yaw_setpoint_rad);
   c.force_I_N = Vec3(0, 0, -c.thrust_N);

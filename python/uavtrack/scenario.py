@@ -12,6 +12,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from uavtrack import _core
 
 Vector3 = tuple[float, float, float]
@@ -208,7 +210,16 @@ class Scenario:
         return {f.name: _jsonable(getattr(self, f.name)) for f in dataclasses.fields(self)}
 
 
+def _is_complex(value: Any) -> bool:
+    try:
+        return bool(np.iscomplexobj(value))
+    except ValueError:  # ragged: the shape checks below report it
+        return any(_is_complex(v) for v in value) if isinstance(value, (list, tuple)) else False
+
+
 def _as_vector(value: Any, name: str) -> tuple[float, ...]:
+    if _is_complex(value):
+        raise TypeError(f"{name} must be real, got {value!r}")
     try:
         items = tuple(float(v) for v in value)
     except TypeError:
@@ -219,6 +230,8 @@ def _as_vector(value: Any, name: str) -> tuple[float, ...]:
 
 
 def _as_points(value: Any) -> tuple[tuple[float, ...], ...]:
+    if _is_complex(value):
+        raise TypeError(f"target_points must be real, got {value!r}")
     try:
         points = tuple(tuple(float(c) for c in row) for row in value)
     except TypeError:

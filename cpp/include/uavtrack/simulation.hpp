@@ -88,6 +88,7 @@ struct SimulationParams {
   [[nodiscard]] Check validate() const noexcept;
 
   static constexpr double kMaxSamples = 5e7;
+  static constexpr double kMaxSteps = 1e10;  ///< about 3 hours of CPU time
 };
 
 /// A recorded run, structure of arrays (row-major, first axis time), always in double.
