@@ -8,12 +8,7 @@ namespace uavtrack {
 
 Check AttitudeLoopParams::validate() const noexcept {
   detail::Checker c;
-  c.require(std::isfinite(k_P) && k_P > 0, "k_P", "finite and > 0", k_P)
-      .require(std::isfinite(k_D) && k_D > 0, "k_D", "finite and > 0", k_D)
-      .require(std::isfinite(epsilon) && epsilon > 0, "epsilon", "finite and > 0", epsilon)
-      .require(std::isfinite(k_eps) && k_eps >= 0, "k_eps", "finite and >= 0", k_eps)
-      .require(K_P.allFinite() && (K_P.array() > 0).all(), "K_P", "finite and > 0", K_P.minCoeff())
-      .require(K_D.allFinite() && (K_D.array() > 0).all(), "K_D", "finite and > 0", K_D.minCoeff())
+  detail::require_pd_gains(c, k_P, k_D, epsilon, k_eps, K_P, K_D)
       .require(K_eps_Nm.allFinite() && (K_eps_Nm.array() >= 0).all(), "K_eps_Nm",
                "finite and >= 0", K_eps_Nm.minCoeff())
       .require(nominal_inertia_kgm2.allFinite() && (nominal_inertia_kgm2.array() > 0).all(),
