@@ -102,6 +102,8 @@ Status metrology_kernel(const Camera& camera, const MetrologyParams& params, con
   out.desired_height_m = params.height_mode == HeightMode::kObservationCircle
                              ? desired_height(height_m, out.radius_px, params)
                              : params.height_setpoint_m;
+  // A radius that underflows (features too close for the scale) has no observation circle.
+  if (!(out.desired_height_m > 0) || !std::isfinite(out.desired_height_m)) return Status::kCollinearFeatures;
   out.height_error_m = height_m - out.desired_height_m;
   out.delta_xi_I << -(cos_yaw * out.rho_V.x() - sin_yaw * out.rho_V.y()),
       -(sin_yaw * out.rho_V.x() + cos_yaw * out.rho_V.y()), -out.height_error_m;

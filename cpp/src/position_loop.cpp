@@ -56,7 +56,9 @@ Status position_loop(const PositionLoopParams& params, const Vec3& delta_xi_I,
   const Scalar c = std::cos(psi), sn = std::sin(psi);
   const Scalar sin_phi = std::clamp((u.x() * sn - u.y() * c) / u1, Scalar(-1), Scalar(1));
   const Vec3 attitude(std::asin(sin_phi), std::atan2(u.x() * c + u.y() * sn, u.z()), psi);
-  if (!std::isfinite(u1) || !attitude.allFinite()) return Status::kNonFinite;  // overflow: keep the last command
+  if (!std::isfinite(u1) || !attitude.allFinite() || !F.allFinite()) {
+    return Status::kNonFinite;  // overflow: keep the last command
+  }
   out.thrust_N = u1;
   out.attitude_rad = attitude;
   out.force_I_N = F;
