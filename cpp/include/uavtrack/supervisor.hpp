@@ -85,9 +85,10 @@ struct SupervisorReport {
 
 /// One camera frame (period dt_s) through the gates, the outer loop and the loss logic.
 /// `out` holds the outer loop's estimates when mode is kTracking; state.command is the command
-/// to fly in every mode. Returns kOk unless the parameters or dt_s are invalid
-/// (kInvalidArgument), or no valid altimeter reading has ever arrived (kTargetNotVisible: there
-/// is nothing to fly on).
+/// to fly in every mode. The parameters are assumed valid: check ControllerParams::validate()
+/// and SupervisorParams::validate() once, at configuration. Returns kOk; kInvalidArgument for
+/// a non-positive dt_s or mismatched row counts; kTargetNotVisible while no valid altimeter
+/// reading has ever arrived (there is nothing to fly on).
 Status supervised_outer_step(const ControllerParams& params, const SupervisorParams& supervisor,
                              const VisionInput& input, Scalar dt_s, SupervisorState& state,
                              OuterLoopResult& out, SupervisorReport& report) noexcept;
