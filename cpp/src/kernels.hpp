@@ -20,6 +20,11 @@ Status velocity_kernel(const Camera& camera, const VelocityEstimatorParams& para
                        Scalar cos_yaw, Scalar sin_yaw, Scalar yaw_rate,
                        VelocityEstimate& out) noexcept;
 
+/// The horizontal part of R_psi v (V to I) for yaw given by its cosine and sine.
+inline Vec2 yaw_rotate_xy(Scalar cos_yaw, Scalar sin_yaw, const Vec3& v) noexcept {
+  return Vec2(cos_yaw * v.x() - sin_yaw * v.y(), sin_yaw * v.x() + cos_yaw * v.y());
+}
+
 /// Euler rates (W(Phi) omega, paper eq. (2)) from the sines and cosines of roll and pitch.
 inline Vec3 euler_rates_from_trig(Scalar sin_roll, Scalar cos_roll, Scalar sin_pitch,
                                   Scalar cos_pitch, const Vec3& omega_B) noexcept {

@@ -24,7 +24,10 @@ Check MetrologyParams::validate() const noexcept {
 }
 
 Vec2 feature_centroid(const Points2& v_px) noexcept {
-  return v_px.colwise().mean().transpose();
+  // A plain loop: Eigen's colwise().mean() on a bounded matrix costs ~20 ns more per step.
+  Vec2 sum = Vec2::Zero();
+  for (Eigen::Index k = 0; k < v_px.rows(); ++k) sum += v_px.row(k).transpose();
+  return sum / static_cast<Scalar>(v_px.rows());
 }
 
 Scalar observation_radius(const Points2& v_px, const Vec2& centroid_px) noexcept {
@@ -38,8 +41,7 @@ Vec3 relative_position_virtual(const Camera& camera, const Vec2& centroid_px,
 }
 
 Vec2 horizontal_error_inertial(const Vec3& rho_V, Scalar yaw) noexcept {
-  const Scalar c = std::cos(yaw), s = std::sin(yaw);
-  return Vec2(-(c * rho_V.x() - s * rho_V.y()), -(s * rho_V.x() + c * rho_V.y()));
+  return -detail::yaw_rotate_xy(std::cos(yaw), std::sin(yaw), rho_V);
 }
 
 Scalar desired_height(Scalar height_m, Scalar radius_px, const MetrologyParams& params) noexcept {
@@ -84,10 +86,8 @@ Status metrology_kernel(const Camera& camera, const MetrologyParams& params, con
   if (n < 3) return Status::kTooFewFeatures;
   if (!std::isfinite(height_m)) return Status::kNonFinite;
   if (!(height_m > 0)) return Status::kInvalidArgument;
-  Vec2 sum = Vec2::Zero();
-  for (Eigen::Index k = 0; k < n; ++k) sum += v_px.row(k).transpose();
   out.virtual_px = v_px;
-  out.centroid_px = sum / static_cast<Scalar>(n);
+  out.centroid_px = feature_centroid(v_px);
   // One pass for the scatter (collinearity) and the radius (10).
   Mat2 scatter = Mat2::Zero();
   Scalar radius_sq = 0;
@@ -105,8 +105,8 @@ Status metrology_kernel(const Camera& camera, const MetrologyParams& params, con
   // A radius that underflows (features too close for the scale) has no observation circle.
   if (!(out.desired_height_m > 0) || !std::isfinite(out.desired_height_m)) return Status::kCollinearFeatures;
   out.height_error_m = height_m - out.desired_height_m;
-  out.delta_xi_I << -(cos_yaw * out.rho_V.x() - sin_yaw * out.rho_V.y()),
-      -(sin_yaw * out.rho_V.x() + cos_yaw * out.rho_V.y()), -out.height_error_m;
+  const Vec2 xy = -detail::yaw_rotate_xy(cos_yaw, sin_yaw, out.rho_V);
+  out.delta_xi_I = Vec3(xy.x(), xy.y(), -out.height_error_m);
   return Status::kOk;
 }
 

@@ -100,8 +100,8 @@ Status velocity_kernel(const Camera& camera, const VelocityEstimatorParams& para
   const Vec2 offset = b_mean - slope * vp_mean;        // a = -(f/h) dv_xy
   out.delta_v_V = Vec3(-offset.x() * height_m / camera.focal_px,
                        -offset.y() * height_m / camera.focal_px, slope * height_m);
-  out.delta_v_I = Vec3(cos_yaw * out.delta_v_V.x() - sin_yaw * out.delta_v_V.y(),
-                       sin_yaw * out.delta_v_V.x() + cos_yaw * out.delta_v_V.y(), out.delta_v_V.z());
+  const Vec2 xy = yaw_rotate_xy(cos_yaw, sin_yaw, out.delta_v_V);
+  out.delta_v_I = Vec3(xy.x(), xy.y(), out.delta_v_V.z());
   return Status::kOk;
 }
 
