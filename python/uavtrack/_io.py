@@ -1,0 +1,69 @@
+"""Safe file output shared by every writer in the package, and the CLI's exit codes.
+
+Every file uavtrack writes (NPZ, CSV, figures, campaign chunks, tables, reports) goes through
+:func:`atomic_path` or :func:`atomic_open`: the data is written to a uniquely named temporary
+file in the destination's directory and renamed into place only when writing succeeded, so a
+failed or interrupted write never destroys the file it was replacing and never leaves a
+half-written file under the final name.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any
+
+EXIT_OK = 0
+"""The command did what was asked and every run ended ``ok``."""
+EXIT_RUN_NOT_OK = 1
+"""The command ran, but a simulated run did not end ``ok`` (or a strict check failed)."""
+EXIT_USAGE = 2
+"""Bad command line or invalid input (argparse's own code); nothing was run."""
+EXIT_IO = 3
+"""An output path cannot be written, or an input file cannot be read; nothing was run."""
+EXIT_MISSING_EXTRA = 4
+"""An optional dependency (an extra such as ``uavtrack[campaign]``) is not installed."""
+EXIT_INTERRUPTED = 130
+"""Interrupted by Ctrl-C (128 + SIGINT); finished work is kept on disk."""
+
+
+class OutputPathError(OSError):
+    """An output path that cannot be written; the message names the path and the reason."""
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; on success it is renamed onto ``path``.
+
+    For writers that take a file name (``numpy.savez``, ``Figure.savefig``, ``to_parquet``).
+    The temporary name keeps the destination's suffix (some writers choose the format from
+    it) and is unique per call, so concurrent writers never share it. On any exception the
+    temporary file is removed and ``path`` is left as it was.
+    """
+    final = Path(path)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=f".tmp{final.suffix}", dir=final.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        os.replace(tmp, final)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) -> Iterator[IO[Any]]:
+    """``open()`` for writing, but atomic: see :func:`atomic_path`. Text mode defaults to UTF-8."""
+    if "r" in mode or "a" in mode or "+" in mode:
+        raise ValueError(f"atomic_open is for writing a whole file, got mode {mode!r}")
+    if "b" not in mode:
+        kwargs.setdefault("encoding", "utf-8")
+    with atomic_path(path) as tmp, open(tmp, mode, **kwargs) as f:
+        yield f
+        f.flush()
+        os.fsync(f.fileno())
