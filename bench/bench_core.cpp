@@ -82,7 +82,7 @@ void simulation_step(benchmark::State& state) {
   const double steps = 10000;
   for (auto _ : state) {
     simulate(p, tr);
-    benchmark::DoNotOptimize(tr.position.data());
+    benchmark::DoNotOptimize(tr[Output::kPosition].data());
   }
   state.counters["ns_per_step"] =
       benchmark::Counter(steps * 1e-9, benchmark::Counter::kIsIterationInvariantRate |

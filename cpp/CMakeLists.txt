@@ -15,6 +15,10 @@ set(UAVTRACK_SOURCES
   src/controller.cpp
   src/target.cpp
   src/simulation.cpp
+  src/simulator.cpp
+  src/camera_sensor.cpp
+  src/recorder.cpp
+  src/scenario_schema.cpp
   src/batch.cpp
   src/supervisor.cpp
 )

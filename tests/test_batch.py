@@ -76,6 +76,6 @@ def test_bad_arguments_are_named():
         ut.simulate_batch([NOISY], threads=-1)
     with pytest.raises(ValueError, match=r"streams must have one entry per scenario \(1\), got 2"):
         ut.simulate_batch([NOISY], streams=[0, 1])
-    with pytest.raises(ValueError, match="streams must be non-negative"):
+    with pytest.raises(ValueError, match=r"streams\[0\] must be an integer in \[0, 2\*\*60\)"):
         ut.simulate_batch([NOISY], streams=[-3])
     assert ut.simulate_batch([]) == []

@@ -39,7 +39,7 @@ def test_escape_target_is_lost_and_reacquired():
 def test_search_climbs_at_the_bounded_rate():
     # Never sees the target (field of view on, target far away): levels, keeps yaw, climbs.
     r = ut.simulate(presets.escape(initial_position=(20.0, 0.0, -2.0), duration_s=10.0, disturbance="none"))
-    assert r.status == "target_not_visible"
+    assert r.status == "target_lost"
     assert (r.tracking_mode == 2).all()
     climb = -np.diff(r.position[:, 2]) / np.diff(r.t)
     assert climb[-200:].mean() == pytest.approx(r.scenario.loss_climb_rate_mps, rel=0.1)
@@ -72,7 +72,7 @@ FAULTS = {
 def test_each_fault_leaves_a_finite_trajectory_and_a_readable_status(name):
     r = ut.simulate(presets.hover(duration_s=30.0, seed=5, **FAULTS[name]))
     _finite_flight(r)
-    assert r.status in {"ok", "target_not_visible"}
+    assert r.status in {"ok", "target_lost"}
     assert r.message
     # The controller still holds the vehicle near the target.
     assert np.abs(r.rel_position_true[-500:, :2]).max() < 0.5

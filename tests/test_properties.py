@@ -70,6 +70,10 @@ KNOWN_STATUSES = {
     "target_not_visible",
     "diverged",
     "ground_contact",
+    "degenerate_view",
+    "no_altimeter",
+    "target_lost",
+    "cancelled",
 }
 
 
@@ -1118,6 +1122,8 @@ def _field_value(name: str, default, regime: str, wild: bool = False):
                 [(1.0, 2.0), (1.0, 2.0, 3.0, 4.0), (), "abc", None, (1.0, "x", 2.0), (1j, 0.0, 0.0)]
             ),
         )
+    if isinstance(default, int):  # counts (gate_height_reset_frames)
+        return st.one_of(st.integers(-3, 50), st.sampled_from([1.5, True, "3", None, 2**70]))
     if isinstance(default, float):
         scale = abs(default) if default and math.isfinite(default) else 1.0
         return st.one_of(

@@ -324,7 +324,7 @@ def test_collinear_target_is_never_tracked_and_ends_with_status():
     # A collinear target gives no observation circle: the supervisor never tracks it, searches
     # (levels and climbs) instead, and the run ends with a readable status and finite commands.
     result = ut.simulate(presets.hover(target_points=((0, 0, 0), (0.2, 0, 0), (0.4, 0, 0)), duration_s=2.0))
-    assert result.status == "target_not_visible"
+    assert result.status == "target_lost"
     assert "collinear" in result.message
     assert (result.tracking_mode == 2).all()
     assert not result.nan_in_commands

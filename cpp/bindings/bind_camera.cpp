@@ -14,14 +14,14 @@ const Camera& checked(const Camera& camera) {
 Vec3 angles_from(const py::object& rpy) {
   const Vec3 angles = to_vec3(rpy, "rpy");
   if (std::abs(std::cos(angles.y())) < kMinCosPitch) {
-    throw py::value_error("rpy pitch = " + format_value(angles.y()) +
+    raise_status(Status::kSingularAttitude, "rpy pitch = " + format_value(angles.y()) +
                           " rad is at the Euler singularity (|cos(pitch)| < 1e-6)");
   }
   return angles;
 }
 
 [[noreturn]] void raise_behind_virtual(const Points2& px, int k, const Vec3& rpy) {
-  throw py::value_error("features_px[" + std::to_string(k) + "] = " + format_row(px.row(k)) +
+  raise_status(Status::kBehindCamera, "features_px[" + std::to_string(k) + "] = " + format_row(px.row(k)) +
                         " reprojects behind the virtual camera at roll = " + format_value(rpy.x()) +
                         ", pitch = " + format_value(rpy.y()) +
                         " rad (its ray points above the horizon)");
@@ -78,7 +78,7 @@ void bind_camera(py::module_& m) {
           for (Eigen::Index k = 0; k < p.rows(); ++k) {
             Vec2 uv;
             if (project(camera, p.row(k).transpose(), uv) != Status::kOk) {
-              throw py::value_error("points_C[" + std::to_string(k) + "] = " + format_row(p.row(k)) +
+              raise_status(Status::kBehindCamera, "points_C[" + std::to_string(k) + "] = " + format_row(p.row(k)) +
                                     " lies behind the camera (z must be > 0 m)");
             }
             px.row(k) = uv.transpose();
@@ -101,7 +101,7 @@ void bind_camera(py::module_& m) {
           Points2 rate(p.rows(), 2);
           for (Eigen::Index k = 0; k < p.rows(); ++k) {
             if (!(p(k, 2) > 0)) {
-              throw py::value_error("points_C[" + std::to_string(k) + "] = " + format_row(p.row(k)) +
+              raise_status(Status::kBehindCamera, "points_C[" + std::to_string(k) + "] = " + format_row(p.row(k)) +
                                     " lies behind the camera (z must be > 0 m)");
             }
             rate.row(k) = pixel_velocity(camera, p.row(k).transpose(), pdot.row(k).transpose()).transpose();

@@ -26,7 +26,7 @@ void bind_frames(py::module_& m) {
         [](const py::object& rpy) {
           const Vec3 angles = to_vec3(rpy, "rpy");
           if (std::abs(std::cos(angles.y())) < kMinCosPitch) {
-            throw py::value_error("rpy pitch = " + format_value(angles.y()) +
+            raise_status(Status::kSingularAttitude, "rpy pitch = " + format_value(angles.y()) +
                                   " rad is at the Euler singularity (|cos(pitch)| < 1e-6)");
           }
           const Mat3 W = euler_rate_matrix(angles);
@@ -39,7 +39,7 @@ void bind_frames(py::module_& m) {
           const Vec3 angles = to_vec3(rpy, "rpy");
           Vec3 rates;
           if (euler_rates(angles, to_vec3(omega, "body_rates"), rates) != Status::kOk) {
-            throw py::value_error("rpy pitch = " + format_value(angles.y()) +
+            raise_status(Status::kSingularAttitude, "rpy pitch = " + format_value(angles.y()) +
                                   " rad is at the Euler singularity (|cos(pitch)| < 1e-6)");
           }
           require_finite_result(rates, "euler_rates");

@@ -17,29 +17,33 @@ const char* height_mode_name(HeightMode mode) {
 }
 
 // Raises the ValueError for a metrology/estimator status, naming the argument.
-[[noreturn]] void raise_status(Status status, const char* features_name, const Points2& features,
+[[noreturn]] void raise_metrology_status(Status status, const char* features_name, const Points2& features,
                                int bad_index, double height, const Vec3& rpy, int min_features = 3) {
   const std::string name(features_name);
   switch (status) {
     case Status::kTooFewFeatures:
-      throw py::value_error(name + " needs at least " + std::to_string(min_features) +
+      raise_status(status, name + " needs at least " + std::to_string(min_features) +
                             " features, got " + std::to_string(features.rows()));
     case Status::kCollinearFeatures:
-      throw py::value_error(name + " (N = " + std::to_string(features.rows()) +
+      raise_status(status, name + " (N = " + std::to_string(features.rows()) +
                             "): the target features are collinear; the observation circle and "
                             "centroid need at least 3 non-collinear points");
     case Status::kBehindCamera:
-      throw py::value_error(name + "[" + std::to_string(bad_index) + "] = " +
+      raise_status(status, name + "[" + std::to_string(bad_index) + "] = " +
                             format_row(features.row(bad_index)) +
                             " reprojects behind the virtual camera at roll = " +
                             format_value(rpy.x()) + ", pitch = " + format_value(rpy.y()) + " rad");
     case Status::kSingularAttitude:
-      throw py::value_error("rpy pitch = " + format_value(rpy.y()) +
+      raise_status(status, "rpy pitch = " + format_value(rpy.y()) +
                             " rad is at the Euler singularity (|cos(pitch)| < 1e-6)");
     case Status::kInvalidArgument:
-      throw py::value_error("height must be finite and > 0, got " + format_value(height));
+      raise_status(status, "height must be finite and > 0, got " + format_value(height));
+    case Status::kDegenerateView:
+      raise_status(status, name + " (N = " + std::to_string(features.rows()) +
+                               "): the observation circle is degenerate (its radius vanishes or the desired "
+                               "height under- or overflows at height = " + format_value(height) + " m)");
     default:
-      throw py::value_error(name + ": " + status_message(status));
+      raise_status(status, name + ": " + status_message(status));
   }
 }
 
@@ -99,7 +103,7 @@ void bind_metrology(py::module_& m) {
           require_positive(height, "height");
           Metrology out;
           const Status status = measure(camera, params, px, angles, static_cast<Scalar>(height), out);
-          if (status != Status::kOk) raise_status(status, "features_px", px, out.bad_index, height, angles);
+          if (status != Status::kOk) raise_metrology_status(status, "features_px", px, out.bad_index, height, angles);
           require_finite_result(out.delta_xi_I, "measure");
           require_finite_result(out.virtual_px, "measure");
           return out;
@@ -119,7 +123,7 @@ void bind_metrology(py::module_& m) {
           const Status status = measure_virtual(camera, params, v_px, static_cast<Scalar>(height),
                                                 require_finite(yaw, "yaw"), out);
           if (status != Status::kOk) {
-            raise_status(status, "virtual_px", v_px, out.bad_index, height, Vec3::Zero());
+            raise_metrology_status(status, "virtual_px", v_px, out.bad_index, height, Vec3::Zero());
           }
           require_finite_result(out.rho_V, "measure_virtual");
           require_finite_result(out.delta_xi_I, "measure_virtual");
@@ -152,26 +156,25 @@ void bind_metrology(py::module_& m) {
       .def_property_readonly("condition_number", [](const VelocityEstimate& e) { return static_cast<double>(e.condition_number); },
                              "sigma_max / sigma_min of L_v");
 
-  static py::handle rank_error = PyErr_NewExceptionWithDoc(
-      "uavtrack._core.RankDeficientError",
-      "The velocity-estimation matrix L_v is rank deficient (all features coincide). "
-      "Attributes: rank, singular_values, condition_number.",
-      PyExc_ValueError, nullptr);
-  m.attr("RankDeficientError") = rank_error;
-
   auto to_python = [](const VelocityEstimate& e, const char* name, const Points2& features,
                       Status status, double height, const Vec3& rpy) -> VelocityEstimate {
     if (status == Status::kRankDeficient) {
-      py::object err = py::reinterpret_borrow<py::object>(rank_error)(
-          std::string(name) + ": the velocity-estimation matrix L_v has rank " +
-          std::to_string(e.rank) + " < 3 (all features coincide; condition number inf)");
+      // Coincident features are the only exact rank deficiency; distinct features give a
+      // numerically deficient L_v only when f / h under- or overflows.
+      bool coincide = true;
+      for (Eigen::Index k = 1; k < features.rows(); ++k) coincide = coincide && features.row(k) == features.row(0);
+      const std::string why = coincide ? "all features coincide"
+                                       : "the features are distinct, but height = " + format_value(height) +
+                                             " m makes f / h under- or overflow";
+      py::object err = status_error(status, std::string(name) + ": the velocity-estimation matrix L_v has rank " +
+                                                std::to_string(e.rank) + " < 3 (" + why + "; condition number inf)");
       err.attr("rank") = e.rank;
       err.attr("singular_values") = vec_to_numpy<3>(e.singular_values);
       err.attr("condition_number") = static_cast<double>(e.condition_number);
-      PyErr_SetObject(rank_error.ptr(), err.ptr());
+      PyErr_SetObject(reinterpret_cast<PyObject*>(Py_TYPE(err.ptr())), err.ptr());
       throw py::error_already_set();
     }
-    if (status != Status::kOk) raise_status(status, name, features, e.bad_index, height, rpy, 2);
+    if (status != Status::kOk) raise_metrology_status(status, name, features, e.bad_index, height, rpy, 2);
     require_finite_result(e.delta_v_I, name);
     require_finite_result(e.singular_values, name);
     return e;

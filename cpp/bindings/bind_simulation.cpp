@@ -1,320 +1,173 @@
-// Bindings of the closed loop: simulation, the step-by-step controller and the gain tools.
-//
-// Python describes a run as a flat dict whose keys are the fields of uavtrack.Scenario
-// (see python/uavtrack/scenario.py). kFields maps each key onto the C++ parameter structs;
-// errors name the Python key.
-#include "common.hpp"
-
+// Bindings of the closed loop: whole-run simulation, the steppable Simulator, the
+// step-by-step controller and the gain tools. Configs and outputs are converted by
+// scenario_config.hpp from the core's registries.
 #include <pybind11/stl.h>
 
-#include "uavtrack/batch.hpp"
-
-#include <functional>
-#include <memory>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
 #include <vector>
+
+#include "scenario_config.hpp"
+#include "uavtrack/batch.hpp"
+#include "uavtrack/simulator.hpp"
 
 namespace uavtrack::bindings {
 namespace {
 
-struct Field {
-  const char* key;    ///< Python name (Scenario field)
-  const char* scope;  ///< Check::scope of the C++ field
-  const char* name;   ///< Check::field of the C++ field
-  std::function<void(SimulationParams&, const py::handle&)> set;
-};
-
-double as_double(const py::handle& v, const char* key) {
-  const bool complex = py::module_::import("numpy").attr("iscomplexobj")(v).cast<bool>();
-  if (py::isinstance<py::bool_>(v) || complex ||
-      !(py::isinstance<py::float_>(v) || py::isinstance<py::int_>(v) || py::hasattr(v, "__float__"))) {
-    throw py::type_error(std::string(key) + " must be a real number, got " +
-                         std::string(py::str(py::type::handle_of(v).attr("__name__"))) + " " +
-                         std::string(py::repr(v)));
-  }
-  const double x = PyFloat_AsDouble(v.ptr());
-  if (PyErr_Occurred()) {
-    const bool overflow = PyErr_ExceptionMatches(PyExc_OverflowError);
-    PyErr_Clear();
-    if (overflow) throw py::value_error(std::string(key) + " = " + std::string(py::repr(v)) + " does not fit a double");
-    throw py::type_error(std::string(key) + " must be a real number, got " + std::string(py::repr(v)));
-  }
-  return x;
-}
-
-/// A non-negative integer that fits 64 bits.
-std::uint64_t as_uint64(const py::handle& v, const std::string& key) {
-  if (!py::isinstance<py::int_>(v) || py::isinstance<py::bool_>(v)) {
-    throw py::type_error(key + " must be a non-negative integer, got " + std::string(py::repr(v)));
-  }
-  const unsigned long long x = PyLong_AsUnsignedLongLong(v.ptr());
-  if (PyErr_Occurred()) {
-    PyErr_Clear();
-    throw py::value_error(key + " must be an integer in [0, 2**64 - 1], got " + std::string(py::repr(v)));
-  }
-  return static_cast<std::uint64_t>(x);
-}
-
-template <typename T>
-T choose(const py::handle& v, const char* key, std::initializer_list<std::pair<const char*, T>> options) {
-  std::string valid;
-  if (py::isinstance<py::str>(v)) {
-    const auto s = v.cast<std::string>();
-    for (const auto& [name, value] : options) {
-      if (s == name) return value;
-    }
-  }
-  for (const auto& [name, value] : options) valid += (valid.empty() ? "'" : ", '") + std::string(name) + "'";
-  throw py::value_error(std::string(key) + " must be one of " + valid + ", got " +
-                        std::string(py::repr(v)));
-}
-
-#define UAVTRACK_SCALAR(KEY, SCOPE, NAME, MEMBER) \
-  Field{KEY, SCOPE, NAME, [](SimulationParams& p, const py::handle& v) { p.MEMBER = static_cast<Scalar>(as_double(v, KEY)); }}
-#define UAVTRACK_VEC3(KEY, SCOPE, NAME, MEMBER) \
-  Field{KEY, SCOPE, NAME, [](SimulationParams& p, const py::handle& v) { p.MEMBER = to_vec3(v, KEY); }}
-#define UAVTRACK_BOOL(KEY, SCOPE, NAME, MEMBER)                                             \
-  Field{KEY, SCOPE, NAME, [](SimulationParams& p, const py::handle& v) {                   \
-          if (!py::isinstance<py::bool_>(v)) throw py::type_error(std::string(KEY) + " must be a bool"); \
-          p.MEMBER = v.cast<bool>();                                                        \
-        }}
-
-const std::vector<Field>& fields() {
-  static const std::vector<Field> kFields = {
-      UAVTRACK_SCALAR("duration_s", "", "duration_s", duration_s),
-      UAVTRACK_SCALAR("plant_rate_hz", "", "plant_rate_hz", plant_rate_hz),
-      UAVTRACK_SCALAR("attitude_rate_hz", "", "attitude_rate_hz", attitude_rate_hz),
-      UAVTRACK_SCALAR("camera_rate_hz", "", "camera_rate_hz", camera_rate_hz),
-      UAVTRACK_SCALAR("record_rate_hz", "", "record_rate_hz", record_rate_hz),
-      UAVTRACK_VEC3("initial_position", "", "initial.position_I", initial.position_I),
-      UAVTRACK_VEC3("initial_velocity", "", "initial.velocity_I", initial.velocity_I),
-      UAVTRACK_VEC3("initial_attitude", "", "initial.rpy", initial.rpy),
-      UAVTRACK_VEC3("initial_body_rates", "", "initial.omega_B", initial.omega_B),
-      // vehicle (truth)
-      UAVTRACK_SCALAR("mass_kg", "vehicle", "mass_kg", vehicle.mass_kg),
-      UAVTRACK_VEC3("inertia_kgm2", "vehicle", "inertia_kgm2", vehicle.inertia_kgm2),
-      // disturbance
-      Field{"disturbance", "disturbance", "kind",
-            [](SimulationParams& p, const py::handle& v) {
-              p.disturbance.kind = choose<DisturbanceKind>(
-                  v, "disturbance",
-                  {{"none", DisturbanceKind::kNone}, {"paper", DisturbanceKind::kPaperSinusoid},
-                   {"constant", DisturbanceKind::kConstant}});
-            }},
-      UAVTRACK_SCALAR("disturbance_force_scale", "disturbance", "force_scale", disturbance.force_scale),
-      UAVTRACK_SCALAR("disturbance_torque_scale", "disturbance", "torque_scale", disturbance.torque_scale),
-      UAVTRACK_VEC3("disturbance_force_N", "disturbance", "constant_force_N", disturbance.constant_force_N),
-      UAVTRACK_VEC3("disturbance_torque_Nm", "disturbance", "constant_torque_Nm", disturbance.constant_torque_Nm),
-      // actuator
-      Field{"actuator", "actuator", "model",
-            [](SimulationParams& p, const py::handle& v) {
-              p.actuator.model = choose<ActuatorModel>(
-                  v, "actuator", {{"ideal", ActuatorModel::kIdeal}, {"rotors", ActuatorModel::kRotors}});
-            }},
-      UAVTRACK_SCALAR("rotor_thrust_coeff", "actuator", "thrust_coeff", actuator.rotors.thrust_coeff),
-      UAVTRACK_SCALAR("rotor_drag_coeff", "actuator", "drag_coeff", actuator.rotors.drag_coeff),
-      UAVTRACK_SCALAR("rotor_arm_length_m", "actuator", "arm_length_m", actuator.rotors.arm_length_m),
-      UAVTRACK_SCALAR("rotor_max_speed_rad_s", "actuator", "max_speed_rad_s", actuator.rotors.max_speed_rad_s),
-      UAVTRACK_SCALAR("rotor_time_constant_s", "actuator", "time_constant_s", actuator.rotors.time_constant_s),
-      // camera
-      UAVTRACK_SCALAR("focal_px", "camera", "focal_px", controller.camera.focal_px),
-      UAVTRACK_SCALAR("width_px", "camera", "width_px", controller.camera.width_px),
-      UAVTRACK_SCALAR("height_px", "camera", "height_px", controller.camera.height_px),
-      UAVTRACK_SCALAR("u0_px", "camera", "u0_px", controller.camera.u0_px),
-      UAVTRACK_SCALAR("n0_px", "camera", "n0_px", controller.camera.n0_px),
-      UAVTRACK_BOOL("enforce_fov", "camera", "enforce_fov", controller.camera.enforce_fov),
-      // metrology and estimator
-      UAVTRACK_SCALAR("r_opt_px", "metrology", "r_opt_px", controller.metrology.r_opt_px),
-      UAVTRACK_SCALAR("sigma", "metrology", "sigma", controller.metrology.sigma),
-      Field{"height_mode", "metrology", "height_mode",
-            [](SimulationParams& p, const py::handle& v) {
-              p.controller.metrology.height_mode = choose<HeightMode>(
-                  v, "height_mode",
-                  {{"circle", HeightMode::kObservationCircle}, {"constant", HeightMode::kConstantHeight}});
-            }},
-      UAVTRACK_SCALAR("height_setpoint_m", "metrology", "height_setpoint_m", controller.metrology.height_setpoint_m),
-      UAVTRACK_SCALAR("collinearity_tol", "metrology", "collinearity_tol", controller.metrology.collinearity_tol),
-      UAVTRACK_SCALAR("rank_tol", "estimator", "rank_tol", controller.estimator.rank_tol),
-      // position loop
-      UAVTRACK_SCALAR("k_P", "position", "k_P", controller.position.k_P),
-      UAVTRACK_SCALAR("k_D", "position", "k_D", controller.position.k_D),
-      UAVTRACK_SCALAR("epsilon", "position", "epsilon", controller.position.epsilon),
-      UAVTRACK_SCALAR("k_eps", "position", "k_eps", controller.position.k_eps),
-      UAVTRACK_VEC3("K_P", "position", "K_P", controller.position.K_P),
-      UAVTRACK_VEC3("K_D", "position", "K_D", controller.position.K_D),
-      UAVTRACK_VEC3("K_eps_N", "position", "K_eps_N", controller.position.K_eps_N),
-      UAVTRACK_SCALAR("nominal_mass_kg", "position", "nominal_mass_kg", controller.position.nominal_mass_kg),
-      UAVTRACK_SCALAR("yaw_setpoint_rad", "position", "yaw_setpoint_rad", controller.position.yaw_setpoint_rad),
-      UAVTRACK_SCALAR("max_thrust_N", "position", "max_thrust_N", controller.position.max_thrust_N),
-      UAVTRACK_SCALAR("max_tilt_rad", "position", "max_tilt_rad", controller.position.max_tilt_rad),
-      UAVTRACK_SCALAR("min_vertical_N", "position", "min_vertical_N", controller.position.min_vertical_N),
-      UAVTRACK_BOOL("robust_position", "position", "robust", controller.position.robust),
-      Field{"switching", "position", "switching",
-            [](SimulationParams& p, const py::handle& v) {
-              const auto kind = choose<SwitchingFunction>(
-                  v, "switching", {{"vector", SwitchingFunction::kVector}, {"axis", SwitchingFunction::kAxis}});
-              p.controller.position.switching = kind;
-              p.controller.attitude.switching = kind;
-            }},
-      // attitude loop
-      UAVTRACK_SCALAR("k_P_att", "attitude", "k_P", controller.attitude.k_P),
-      UAVTRACK_SCALAR("k_D_att", "attitude", "k_D", controller.attitude.k_D),
-      UAVTRACK_SCALAR("epsilon_att", "attitude", "epsilon", controller.attitude.epsilon),
-      UAVTRACK_SCALAR("k_eps_att", "attitude", "k_eps", controller.attitude.k_eps),
-      UAVTRACK_VEC3("K_P_att", "attitude", "K_P", controller.attitude.K_P),
-      UAVTRACK_VEC3("K_D_att", "attitude", "K_D", controller.attitude.K_D),
-      UAVTRACK_VEC3("K_eps_att_Nm", "attitude", "K_eps_Nm", controller.attitude.K_eps_Nm),
-      UAVTRACK_VEC3("nominal_inertia_kgm2", "attitude", "nominal_inertia_kgm2", controller.attitude.nominal_inertia_kgm2),
-      UAVTRACK_SCALAR("max_torque_Nm", "attitude", "max_torque_Nm", controller.attitude.max_torque_Nm),
-      UAVTRACK_BOOL("robust_attitude", "attitude", "robust", controller.attitude.robust),
-      // target
-      Field{"target_points", "target", "points_m",
-            [](SimulationParams& p, const py::handle& v) { p.target.points_m = to_points<Points3>(v, "target_points"); }},
-      Field{"target_path", "target", "path",
-            [](SimulationParams& p, const py::handle& v) {
-              p.target.path = choose<TargetPath>(
-                  v, "target_path",
-                  {{"static", TargetPath::kStatic}, {"circle", TargetPath::kCircle}, {"s", TargetPath::kSPath},
-                   {"line", TargetPath::kLineTurn}, {"constant", TargetPath::kConstantVelocity},
-                   {"escape", TargetPath::kEscape}});
-            }},
-      UAVTRACK_SCALAR("target_speed_mps", "target", "speed_mps", target.speed_mps),
-      UAVTRACK_SCALAR("target_radius_m", "target", "radius_m", target.radius_m),
-      UAVTRACK_SCALAR("target_amplitude_m", "target", "amplitude_m", target.amplitude_m),
-      UAVTRACK_SCALAR("target_angular_rate_rad_s", "target", "angular_rate_rad_s", target.angular_rate_rad_s),
-      UAVTRACK_SCALAR("target_turn_time_s", "target", "turn_time_s", target.turn_time_s),
-      UAVTRACK_VEC3("target_velocity_mps", "target", "velocity_mps", target.velocity_mps),
-      UAVTRACK_SCALAR("escape_start_s", "target", "escape_start_s", target.escape_start_s),
-      UAVTRACK_SCALAR("escape_accel_mps2", "target", "escape_accel_mps2", target.escape_accel_mps2),
-      UAVTRACK_SCALAR("escape_time_s", "target", "escape_time_s", target.escape_time_s),
-      UAVTRACK_SCALAR("escape_heading_rad", "target", "escape_heading_rad", target.escape_heading_rad),
-      // supervisor: gates and target-loss behaviour
-      UAVTRACK_SCALAR("loss_hold_time_s", "supervisor", "hold_time_s", supervisor.hold_time_s),
-      UAVTRACK_SCALAR("loss_climb_rate_mps", "supervisor", "climb_rate_mps", supervisor.climb_rate_mps),
-      UAVTRACK_SCALAR("loss_max_height_m", "supervisor", "max_height_m", supervisor.max_height_m),
-      UAVTRACK_SCALAR("loss_climb_gain", "supervisor", "climb_gain", supervisor.climb_gain),
-      UAVTRACK_SCALAR("loss_climb_gain_i", "supervisor", "climb_gain_i", supervisor.climb_gain_i),
-      UAVTRACK_SCALAR("gate_margin_px", "supervisor", "gate_margin_px", supervisor.gate_margin_px),
-      UAVTRACK_SCALAR("gate_max_flow_px_s", "supervisor", "max_flow_px_s", supervisor.max_flow_px_s),
-      UAVTRACK_SCALAR("gate_max_feature_jump_px", "supervisor", "max_feature_jump_px", supervisor.max_feature_jump_px),
-      UAVTRACK_SCALAR("gate_max_height_rate_mps", "supervisor", "max_height_rate_mps", supervisor.max_height_rate_mps),
-      UAVTRACK_SCALAR("climb_rate_filter_s", "supervisor", "rate_filter_s", supervisor.rate_filter_s),
-      UAVTRACK_SCALAR("reacquire_margin_px", "supervisor", "reacquire_margin_px", supervisor.reacquire_margin_px),
-      UAVTRACK_BOOL("reacquire_all_features", "supervisor", "reacquire_all_features", supervisor.reacquire_all_features),
-      // faults
-      UAVTRACK_SCALAR("frame_drop_probability", "faults", "frame_drop_probability", faults.frame_drop_probability),
-      UAVTRACK_SCALAR("camera_latency_s", "faults", "camera_latency_s", faults.camera_latency_s),
-      UAVTRACK_SCALAR("feature_nan_probability", "faults", "feature_nan_probability", faults.feature_nan_probability),
-      UAVTRACK_SCALAR("feature_outlier_probability", "faults", "feature_outlier_probability",
-                      faults.feature_outlier_probability),
-      UAVTRACK_SCALAR("feature_outlier_px", "faults", "feature_outlier_px", faults.feature_outlier_px),
-      UAVTRACK_SCALAR("altimeter_spike_probability", "faults", "altimeter_spike_probability",
-                      faults.altimeter_spike_probability),
-      UAVTRACK_SCALAR("altimeter_spike_m", "faults", "altimeter_spike_m", faults.altimeter_spike_m),
-      UAVTRACK_SCALAR("altimeter_dropout_probability", "faults", "altimeter_dropout_probability",
-                      faults.altimeter_dropout_probability),
-      UAVTRACK_VEC3("gyro_bias_rad_s", "faults", "gyro_bias_rad_s", faults.gyro_bias_rad_s),
-      // noise
-      UAVTRACK_SCALAR("pixel_std_px", "noise", "pixel_std_px", noise.pixel_std_px),
-      UAVTRACK_SCALAR("flow_std_px_s", "noise", "flow_std_px_s", noise.flow_std_px_s),
-      UAVTRACK_SCALAR("gyro_std_rad_s", "noise", "gyro_std_rad_s", noise.gyro_std_rad_s),
-      UAVTRACK_SCALAR("attitude_std_rad", "noise", "attitude_std_rad", noise.attitude_std_rad),
-      UAVTRACK_SCALAR("altimeter_std_m", "noise", "altimeter_std_m", noise.altimeter_std_m),
-      Field{"seed", "noise", "seed",
-            [](SimulationParams& p, const py::handle& v) { p.noise.seed = as_uint64(v, "seed"); }},
-  };
-  return kFields;
-}
-
-#undef UAVTRACK_SCALAR
-#undef UAVTRACK_VEC3
-#undef UAVTRACK_BOOL
-
-/// SimulationParams from a flat config dict; unknown keys and invalid values raise.
-SimulationParams params_from(const py::dict& config) {
-  SimulationParams p;
-  for (const auto& [key_obj, value] : config) {
-    const std::string key = py::str(key_obj);
-    const Field* field = nullptr;
-    for (const Field& f : fields()) {
-      if (key == f.key) field = &f;
-    }
-    if (field == nullptr) throw py::value_error("unknown scenario field '" + key + "'");
+/// Runs `work` on a thread of its own with the GIL released, checking for Ctrl-C (Python
+/// signals) every 20 ms; on a signal it sets `cancel`, waits for the work to stop (the runs
+/// check the flag every plant step) and raises the signal's exception (KeyboardInterrupt).
+template <typename Work>
+void run_interruptible(std::atomic<bool>& cancel, Work&& work) {
+  std::mutex m;
+  std::condition_variable cv;
+  bool done = false;
+  std::exception_ptr error;
+  std::thread runner([&] {
     try {
-      field->set(p, value);
-    } catch (const py::cast_error&) {
-      throw py::type_error(key + " has a value of an unsupported type: " + std::string(py::repr(value)));
+      work();
+    } catch (...) {
+      error = std::current_exception();
+    }
+    const std::lock_guard<std::mutex> lock(m);
+    done = true;
+    cv.notify_all();
+  });
+  bool interrupted = false;
+  while (true) {
+    {
+      py::gil_scoped_release release;
+      std::unique_lock<std::mutex> lock(m);
+      if (cv.wait_for(lock, std::chrono::milliseconds(20), [&] { return done; })) break;
+    }
+    if (PyErr_CheckSignals() != 0) {
+      interrupted = true;
+      cancel.store(true);
+      break;
     }
   }
-  const Check check = p.validate();
-  if (!check.ok()) {
-    // Map the C++ (scope, field) back to the Python key; keep an index suffix such as "[1]".
-    const std::string field(check.field);
-    const std::size_t bracket = field.find('[');
-    const std::string base = field.substr(0, bracket);
-    const std::string index = bracket == std::string::npos ? "" : field.substr(bracket);
-    std::string key = std::string(check.scope) + (check.scope[0] ? "." : "") + field;
-    for (const Field& f : fields()) {
-      if (std::string(f.scope) == check.scope && base == f.name) key = std::string(f.key) + index;
-    }
-    throw py::value_error(key + " must be " + check.requirement + ", got " + format_value(check.value));
+  {
+    py::gil_scoped_release release;
+    runner.join();
   }
-  return p;
+  if (interrupted) throw py::error_already_set();
+  if (error) std::rethrow_exception(error);
 }
 
-/// A NumPy array that owns (moves in) a std::vector.
-template <typename T>
-py::array_t<T> adopt(std::vector<T>&& data, std::vector<py::ssize_t> shape) {
-  auto* owned = new std::vector<T>(std::move(data));
-  py::capsule free_when_done(owned, [](void* ptr) { delete static_cast<std::vector<T>*>(ptr); });
-  return py::array_t<T>(shape, owned->data(), free_when_done);
+/// A frame handed in from Python: N x 2 features and flow with NaN rows allowed (not seen).
+Points2 rows_from(const py::handle& obj, const char* name, int n) {
+  const Array arr = as_array(obj, name);
+  if (arr.ndim() != 2 || arr.shape(1) != 2 || arr.shape(0) != n) {
+    throw py::value_error(std::string(name) + " must have shape (" + std::to_string(n) + ", 2) (one row per target "
+                          "feature, NaN where not seen), got " + shape_string(arr));
+  }
+  Points2 out(n, 2);
+  const auto view = arr.unchecked<2>();
+  for (int k = 0; k < n; ++k) {
+    for (int c = 0; c < 2; ++c) {
+      out(k, c) = static_cast<Scalar>(view(k, c));
+      if (std::isinf(view(k, c))) {
+        throw py::value_error(std::string(name) + "[" + std::to_string(k) + "] is infinite (use NaN for a feature not seen)");
+      }
+    }
+  }
+  return out;
 }
 
-py::dict trajectory_to_python(Trajectory&& tr) {
-  const auto T = static_cast<py::ssize_t>(tr.samples);
-  const auto N = static_cast<py::ssize_t>(tr.feature_count);
+py::dict frame_to_python(const VisionInput& f) {
   py::dict d;
-  d["t"] = adopt(std::move(tr.t), {T});
-  d["position"] = adopt(std::move(tr.position), {T, 3});
-  d["velocity"] = adopt(std::move(tr.velocity), {T, 3});
-  d["attitude"] = adopt(std::move(tr.attitude), {T, 3});
-  d["body_rates"] = adopt(std::move(tr.body_rates), {T, 3});
-  d["target_position"] = adopt(std::move(tr.target_position), {T, 3});
-  d["target_velocity"] = adopt(std::move(tr.target_velocity), {T, 3});
-  d["features_px"] = adopt(std::move(tr.features_px), {T, N, 2});
-  d["virtual_features_px"] = adopt(std::move(tr.virtual_features_px), {T, N, 2});
-  d["centroid_px"] = adopt(std::move(tr.centroid_px), {T, 2});
-  d["radius_px"] = adopt(std::move(tr.radius_px), {T});
-  d["rel_position_est"] = adopt(std::move(tr.rel_position_est), {T, 3});
-  d["rel_position_true"] = adopt(std::move(tr.rel_position_true), {T, 3});
-  d["rel_velocity_est"] = adopt(std::move(tr.rel_velocity_est), {T, 3});
-  d["rel_velocity_true"] = adopt(std::move(tr.rel_velocity_true), {T, 3});
-  d["height_error"] = adopt(std::move(tr.height_error), {T});
-  d["thrust"] = adopt(std::move(tr.thrust), {T});
-  d["torque"] = adopt(std::move(tr.torque), {T, 3});
-  d["attitude_cmd"] = adopt(std::move(tr.attitude_cmd), {T, 3});
-  d["rotor_speeds"] = adopt(std::move(tr.rotor_speeds), {T, 4});
-  d["switching_outer"] = adopt(std::move(tr.switching_outer), {T}).attr("astype")("bool");
-  d["switching_inner"] = adopt(std::move(tr.switching_inner), {T}).attr("astype")("bool");
-  d["tracking_mode"] = adopt(std::move(tr.tracking_mode), {T});
-  d["features_rejected"] = adopt(std::move(tr.features_rejected), {T});
-  d["height_rejected"] = adopt(std::move(tr.height_rejected), {T}).attr("astype")("bool");
-  d["frame_dropped"] = adopt(std::move(tr.frame_dropped), {T}).attr("astype")("bool");
-  py::list events;
-  for (const Event& e : tr.events) {
-    py::dict ev;
-    ev["t"] = e.t_s;
-    ev["kind"] = event_kind_name(e.kind);
-    events.append(ev);
-  }
-  d["events"] = events;
-  d["desired_height"] = tr.desired_height_m;
-  d["status"] = status_name(tr.status);
-  d["message"] = tr.status == Status::kOk
-                     ? std::string("ok")
-                     : std::string(status_message(tr.status)) + " at t = " + format_value(tr.end_time_s) + " s";
-  d["end_time"] = tr.end_time_s;
+  d["features_px"] = to_numpy(f.features_px);
+  d["flow_px"] = to_numpy(f.flow_px);
+  d["rpy"] = vec_to_numpy<3>(f.rpy);
+  d["body_rates"] = vec_to_numpy<3>(f.omega_B);
+  d["height"] = static_cast<double>(f.height_m);
   return d;
 }
+
+/// The steppable simulation for Python: advance to each camera instant, read the truth, hand
+/// in a frame (or the built-in sensor model's), go on. Calls hold the GIL (they are short).
+class PySimulator {
+ public:
+  PySimulator(const py::dict& config, const py::handle& stream, const py::object& outputs)
+      : params_(with_stream(params_from(config), stream)), sim_(std::make_unique<Simulator>(params_, outputs_from(outputs))) {}
+
+  bool advance() {
+    require_running("advance");
+    sim_->advance();
+    return sim_->awaiting_frame();
+  }
+  py::dict sensor_frame() const {
+    require_frame("sensor_frame");
+    return frame_to_python(sim_->sensor_frame());
+  }
+  void submit_sensor_frame() {
+    require_frame("submit_sensor_frame");
+    sim_->submit_sensor_frame();
+  }
+  void submit(const py::object& features_px, const py::object& flow_px, const py::object& rpy,
+              const py::object& body_rates, double height) {
+    require_frame("submit");
+    const int n = static_cast<int>(params_.target.points_m.rows());
+    VisionInput f;
+    f.features_px = rows_from(features_px, "features_px", n);
+    f.flow_px = rows_from(flow_px, "flow_px", n);
+    f.rpy = to_vec3(rpy, "rpy");
+    f.omega_B = to_vec3(body_rates, "body_rates");
+    if (std::isinf(height)) throw py::value_error("height must be finite or NaN (no reading), got " + format_value(height));
+    f.height_m = static_cast<Scalar>(height);
+    sim_->submit_frame(f);
+  }
+  void skip_frame() {
+    require_frame("skip_frame");
+    sim_->skip_frame();
+  }
+  py::dict state() const {
+    const RigidBodyState& x = sim_->state();
+    py::dict d;
+    d["position"] = vec_to_numpy<3>(x.position_I);
+    d["velocity"] = vec_to_numpy<3>(x.velocity_I);
+    d["attitude"] = vec_to_numpy<3>(x.rpy);
+    d["body_rates"] = vec_to_numpy<3>(x.omega_B);
+    return d;
+  }
+  py::dict target() const {
+    py::dict d;
+    d["offset"] = vec_to_numpy<3>(sim_->target_offset());
+    d["velocity"] = vec_to_numpy<3>(sim_->target_velocity());
+    return d;
+  }
+  double time() const { return sim_->time_s(); }
+  bool finished() const { return sim_->finished(); }
+  std::string status() const { return status_name(sim_->status()); }
+  std::string mode() const { return tracking_mode_name(sim_->supervisor().mode); }
+  py::dict result() {
+    if (!sim_->finished()) throw py::value_error("result(): the run is not finished (advance() until it returns False)");
+    if (taken_) throw py::value_error("result(): the result was already taken");
+    taken_ = true;
+    return trajectory_to_python(sim_->take_trajectory());
+  }
+
+ private:
+  static SimulationParams with_stream(SimulationParams p, const py::handle& stream) {
+    p.stream = stream_from(stream, "stream");
+    return p;
+  }
+  void require_running(const char* what) const {
+    if (sim_->finished()) throw py::value_error(std::string(what) + "(): the run has finished (status " + status() + ")");
+  }
+  void require_frame(const char* what) const {
+    if (!sim_->awaiting_frame()) {
+      throw py::value_error(std::string(what) + "(): no camera frame is awaited at t = " + format_value(time()) +
+                            " s (call advance() first)");
+    }
+  }
+
+  SimulationParams params_;
+  std::unique_ptr<Simulator> sim_;
+  bool taken_ = false;
+};
 
 py::dict command_to_python(const PositionCommand& c) {
   py::dict d;
@@ -329,7 +182,7 @@ py::dict command_to_python(const PositionCommand& c) {
 
 PositionCommand command_from_python(const py::dict& d) {
   PositionCommand c;
-  c.thrust_N = static_cast<Scalar>(as_double(d["thrust"], "command['thrust']"));
+  c.thrust_N = static_cast<Scalar>(real_from(d["thrust"], "command['thrust']"));
   c.attitude_rad = to_vec3(d["attitude_cmd"], "command['attitude_cmd']");
   return c;
 }
@@ -354,11 +207,11 @@ class PyController {
     OuterLoopResult out;
     const Status status = outer_loop_step(params_, in, out);
     if (status == Status::kNonFinite) {
-      throw py::value_error("outer loop: the command would not be finite (inputs too large or not finite)");
+      raise_status(status, "outer loop: the command would not be finite (inputs too large or not finite)");
     }
     if (status != Status::kOk) {
-      throw py::value_error(std::string("outer loop: ") + status_message(status) + " (features_px with " +
-                            std::to_string(in.features_px.rows()) + " rows)");
+      raise_status(status, std::string("outer loop: ") + status_message(status) + " (features_px with " +
+                               std::to_string(in.features_px.rows()) + " rows)");
     }
     py::dict d = command_to_python(out.command);
     d["delta_xi"] = vec_to_numpy<3>(out.metrology.delta_xi_I);
@@ -371,7 +224,7 @@ class PyController {
     PositionCommand out;
     if (position_loop(params_.position, to_vec3(delta_xi, "delta_xi"), to_vec3(delta_v, "delta_v"), out) !=
         Status::kOk) {
-      throw py::value_error("position loop: the command would not be finite (delta_xi or delta_v too large)");
+      raise_status(Status::kNonFinite, "position loop: the command would not be finite (delta_xi or delta_v too large)");
     }
     return command_to_python(out);
   }
@@ -380,7 +233,7 @@ class PyController {
     TorqueCommand out;
     if (attitude_loop(params_.attitude, to_vec3(rpy, "rpy"), to_vec3(body_rates, "body_rates"),
                       to_vec3(rpy_cmd, "rpy_cmd"), out) != Status::kOk) {
-      throw py::value_error("attitude loop: the torque would not be finite (body_rates or angles too large)");
+      raise_status(Status::kNonFinite, "attitude loop: the torque would not be finite (body_rates or angles too large)");
     }
     py::dict d;
     d["torque"] = vec_to_numpy<3>(out.torque_Nm);
@@ -396,38 +249,42 @@ class PyController {
 }  // namespace
 
 void bind_simulation(py::module_& m) {
-  m.def("scenario_fields", [] {
-    std::vector<std::string> keys;
-    for (const Field& f : fields()) keys.emplace_back(f.key);
-    return keys;
-  }, "Names of the config keys simulate() accepts.");
-
-  m.def("validate_config", [](const py::dict& config) { params_from(config); }, py::arg("config"),
-        "Raise ValueError/TypeError naming the first bad field of a scenario config.");
+  bind_scenario(m);
 
   m.def("simulate",
-        [](const py::dict& config, std::uint64_t stream) {
+        [](const py::dict& config, const py::handle& stream, const py::object& outputs) {
           SimulationParams p = params_from(config);
-          p.stream = stream;
+          p.stream = stream_from(stream, "stream");
+          const OutputSet set = outputs_from(outputs);
           Trajectory tr;
-          {
-            py::gil_scoped_release release;
-            simulate(p, tr);
-          }
+          std::atomic<bool> cancel{false};
+          run_interruptible(cancel, [&] { simulate(p, tr, set, &cancel); });
           return trajectory_to_python(std::move(tr));
         },
-        py::arg("config"), py::arg("stream") = 0,
-        "Run one closed-loop simulation entirely in C++ (the GIL is released while it runs). "
-        "Returns a dict of NumPy arrays, first axis time.");
+        py::arg("config"), py::arg("stream") = 0, py::arg("outputs") = py::none(),
+        "Run one closed-loop simulation entirely in C++ (the GIL is released while it runs; Ctrl-C "
+        "stops it within about 20 ms). Returns a dict of NumPy arrays, first axis time.");
 
   m.def("simulate_batch",
-        [](const py::list& configs, int threads, const py::object& streams) {
+        [](const py::list& configs, const py::handle& threads_obj, const py::object& streams, const py::object& outputs) {
+          if (!py::isinstance<py::int_>(threads_obj) || py::isinstance<py::bool_>(threads_obj)) {
+            throw py::type_error("threads must be an integer in [0, 4096] (0: all cores), got " +
+                                 std::string(py::repr(threads_obj)));
+          }
+          const long long threads_ll = PyLong_AsLongLong(threads_obj.ptr());
+          if (PyErr_Occurred() || threads_ll < 0 || threads_ll > 4096) {
+            PyErr_Clear();
+            throw py::value_error("threads must be an integer in [0, 4096] (0: all cores), got " +
+                                  std::string(py::repr(threads_obj)));
+          }
+          const int threads = static_cast<int>(threads_ll);
           if (!streams.is_none() && py::len(streams) != configs.size()) {
             throw py::value_error("streams must have one entry per config (" + std::to_string(configs.size()) +
                                   "), got " + std::to_string(py::len(streams)));
           }
           std::vector<SimulationParams> runs;
           runs.reserve(configs.size());
+          const py::list stream_list = streams.is_none() ? py::list() : py::list(streams);
           for (std::size_t i = 0; i < configs.size(); ++i) {
             const std::string where = "configs[" + std::to_string(i) + "]: ";
             try {
@@ -439,23 +296,46 @@ void bind_simulation(py::module_& m) {
             } catch (const py::cast_error&) {
               throw py::type_error(where + "must be a dict (Scenario.to_config())");
             }
-            runs.back().stream = streams.is_none()
-                                     ? static_cast<std::uint64_t>(i)
-                                     : as_uint64(py::list(streams)[i], "streams[" + std::to_string(i) + "]");
+            runs.back().stream = streams.is_none() ? static_cast<std::uint64_t>(i)
+                                                   : stream_from(stream_list[i], "streams[" + std::to_string(i) + "]");
           }
+          const OutputSet set = outputs_from(outputs);
           std::vector<Trajectory> out;
-          {
-            py::gil_scoped_release release;
-            simulate_batch(runs, out, threads);
-          }
+          std::atomic<bool> cancel{false};
+          run_interruptible(cancel, [&] { simulate_batch(runs, out, threads, set, &cancel); });
           py::list results;
           for (Trajectory& tr : out) results.append(trajectory_to_python(std::move(tr)));
           return results;
         },
-        py::arg("configs"), py::arg("threads") = 0, py::arg("streams") = py::none(),
+        py::arg("configs"), py::arg("threads") = 0, py::arg("streams") = py::none(), py::arg("outputs") = py::none(),
         "Run independent simulations on `threads` C++ threads (0: all cores) with the GIL "
-        "released. Run i draws its noise from (seed, streams[i]) (default: i), so results do "
-        "not depend on the thread count.");
+        "released (Ctrl-C cancels them). Run i draws its noise from (seed, streams[i]) (default: "
+        "i, at most 2**60 - 1), so results do not depend on the thread count.");
+
+  py::class_<PySimulator>(m, "Simulator",
+                          "The closed loop frame by frame: advance() to each camera instant, read the "
+                          "truth, hand in a frame, go on.")
+      .def(py::init<const py::dict&, const py::handle&, const py::object&>(), py::arg("config"),
+           py::arg("stream") = 0, py::arg("outputs") = py::none())
+      .def("advance", &PySimulator::advance,
+           "Run to the next camera instant; True when a frame is awaited, False when the run ended.")
+      .def("sensor_frame", &PySimulator::sensor_frame,
+           "The built-in sensor model's frame for this instant (dict: features_px, flow_px, rpy, body_rates, height).")
+      .def("submit_sensor_frame", &PySimulator::submit_sensor_frame,
+           "Hand the built-in sensor model's frame to the supervisor (with its frame-drop fault).")
+      .def("submit", &PySimulator::submit, py::arg("features_px"), py::arg("flow_px"), py::arg("rpy"),
+           py::arg("body_rates"), py::arg("height"),
+           "Hand in a frame: (N, 2) features and flow in real-image pixels (origin top-left, NaN rows "
+           "where a feature is not seen), attitude (rad), gyro (rad/s), altimeter height (m, NaN: no reading).")
+      .def("skip_frame", &PySimulator::skip_frame, "This frame is lost: the command in force is held.")
+      .def_property_readonly("state", &PySimulator::state, "True state: position, velocity, attitude, body_rates.")
+      .def_property_readonly("target", &PySimulator::target,
+                             "Target motion: offset of its points from their definition, velocity (NED).")
+      .def_property_readonly("time", &PySimulator::time, "Current simulated time (s).")
+      .def_property_readonly("finished", &PySimulator::finished)
+      .def_property_readonly("status", &PySimulator::status)
+      .def_property_readonly("mode", &PySimulator::mode, "Supervisor mode: tracking, hold or search.")
+      .def("result", &PySimulator::result, "The recorded run (as simulate() returns it), once finished.");
   m.def("hardware_threads", &hardware_threads, "Number of hardware threads.");
 
   py::class_<PyController>(m, "Controller", "The step-by-step controller (outer and attitude loops).")
@@ -515,13 +395,10 @@ void bind_simulation(py::module_& m) {
   m.def("check_gains",
         [](const py::dict& config, const py::dict& bounds_in) {
           const SimulationParams p = params_from(config);
-          UncertaintyBounds b;
-          b.mass_error_kg = std::abs(p.vehicle.mass_kg - p.controller.position.nominal_mass_kg);
-          b.true_inertia_kgm2 = p.vehicle.inertia_kgm2;
-          disturbance_bounds(p.disturbance, b.max_force_N, b.max_torque_Nm);
+          UncertaintyBounds b = scenario_uncertainty_bounds(p);
           for (const auto& [key_obj, value] : bounds_in) {
             const std::string key = py::str(key_obj);
-            const double x = as_double(value, key.c_str());
+            const double x = real_from(value, key);
             if (!std::isfinite(x) || x < 0) throw py::value_error(key + " must be finite and >= 0, got " + format_value(x));
             if (key == "mass_error_kg") b.mass_error_kg = static_cast<Scalar>(x);
             else if (key == "max_force_N") b.max_force_N = static_cast<Scalar>(x);

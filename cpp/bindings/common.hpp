@@ -158,6 +158,15 @@ py::array_t<double> vec_to_numpy(const Eigen::Matrix<Scalar, Size, 1>& v) {
   return arr;
 }
 
+/// The one place a Status becomes a Python exception: uavtrack.StatusError (a ValueError) with
+/// attributes `status` (the status name, e.g. "singular_attitude") and `code` (its number), or
+/// its subclass RankDeficientError for kRankDeficient. `message` says what was wrong and names
+/// the argument.
+[[noreturn]] void raise_status(Status status, const std::string& message);
+/// The StatusError (or RankDeficientError) instance for a status, not yet raised.
+py::object status_error(Status status, const std::string& message);
+
+void bind_errors(py::module_& m);
 void bind_frames(py::module_& m);
 void bind_camera(py::module_& m);
 void bind_metrology(py::module_& m);

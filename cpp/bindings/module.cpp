@@ -6,6 +6,7 @@ PYBIND11_MODULE(_core, m) {
   m.attr("__version__") = UAVTRACK_VERSION;
   m.attr("MAX_FEATURES") = uavtrack::kMaxFeatures;
   m.attr("GRAVITY") = static_cast<double>(uavtrack::kGravity);
+  uavtrack::bindings::bind_errors(m);
   uavtrack::bindings::bind_frames(m);
   uavtrack::bindings::bind_camera(m);
   uavtrack::bindings::bind_metrology(m);

@@ -15,7 +15,7 @@ int hardware_threads() noexcept {
 }
 
 void simulate_batch(const std::vector<SimulationParams>& runs, std::vector<Trajectory>& out,
-                    int threads) {
+                    int threads, const OutputSet& outputs, const std::atomic<bool>* cancel) {
   out.clear();
   out.resize(runs.size());
   if (runs.empty()) return;
@@ -26,8 +26,12 @@ void simulate_batch(const std::vector<SimulationParams>& runs, std::vector<Traje
   std::mutex error_mutex;
   auto work = [&] {
     for (std::size_t i = next.fetch_add(1); i < runs.size(); i = next.fetch_add(1)) {
+      if (cancel != nullptr && cancel->load(std::memory_order_relaxed)) {
+        out[i].status = Status::kCancelled;
+        continue;
+      }
       try {
-        simulate(runs[i], out[i]);
+        simulate(runs[i], out[i], outputs, cancel);
       } catch (...) {
         const std::lock_guard<std::mutex> lock(error_mutex);
         if (!error) error = std::current_exception();

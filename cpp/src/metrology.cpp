@@ -103,7 +103,7 @@ Status metrology_kernel(const Camera& camera, const MetrologyParams& params, con
                              ? desired_height(height_m, out.radius_px, params)
                              : params.height_setpoint_m;
   // A radius that underflows (features too close for the scale) has no observation circle.
-  if (!(out.desired_height_m > 0) || !std::isfinite(out.desired_height_m)) return Status::kCollinearFeatures;
+  if (!(out.desired_height_m > 0) || !std::isfinite(out.desired_height_m)) return Status::kDegenerateView;
   out.height_error_m = height_m - out.desired_height_m;
   const Vec2 xy = -detail::yaw_rotate_xy(cos_yaw, sin_yaw, out.rho_V);
   out.delta_xi_I = Vec3(xy.x(), xy.y(), -out.height_error_m);

@@ -16,6 +16,10 @@ const char* status_name(Status status) noexcept {
     case Status::kTargetNotVisible: return "target_not_visible";
     case Status::kDiverged: return "diverged";
     case Status::kGroundContact: return "ground_contact";
+    case Status::kDegenerateView: return "degenerate_view";
+    case Status::kNoAltimeter: return "no_altimeter";
+    case Status::kEndedTargetLost: return "target_lost";
+    case Status::kCancelled: return "cancelled";
   }
   return "unknown";
 }
@@ -31,9 +35,13 @@ const char* status_message(Status status) noexcept {
     case Status::kCollinearFeatures: return "the target features are collinear";
     case Status::kRankDeficient: return "the velocity-estimation matrix is rank deficient";
     case Status::kSingularAttitude: return "attitude at the Euler singularity (|cos pitch| ~ 0)";
-    case Status::kTargetNotVisible: return "the target is not tracked: fewer than 3 usable features, or a degenerate (collinear, coincident) view";
+    case Status::kTargetNotVisible: return "fewer than 3 usable target features in this frame";
     case Status::kDiverged: return "the simulated state diverged";
     case Status::kGroundContact: return "the UAV reached the target plane (height <= 0)";
+    case Status::kDegenerateView: return "the observation circle is degenerate (vanishing radius, or a desired height out of range)";
+    case Status::kNoAltimeter: return "no plausible altimeter reading yet";
+    case Status::kEndedTargetLost: return "the run ended with the target lost (hold or search)";
+    case Status::kCancelled: return "the run was cancelled";
   }
   return "unknown status";
 }

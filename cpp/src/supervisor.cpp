@@ -18,6 +18,7 @@ Check SupervisorParams::validate() const noexcept {
       .require(max_flow_px_s > 0, "max_flow_px_s", "> 0", max_flow_px_s)
       .require(max_feature_jump_px > 0, "max_feature_jump_px", "> 0", max_feature_jump_px)
       .require(max_height_rate_mps > 0, "max_height_rate_mps", "> 0", max_height_rate_mps)
+      .require(height_reset_frames >= 1, "height_reset_frames", ">= 1", height_reset_frames)
       .require(std::isfinite(rate_filter_s) && rate_filter_s > 0, "rate_filter_s", "finite and > 0",
                rate_filter_s)
       .require(std::isfinite(reacquire_margin_px) && reacquire_margin_px >= 0, "reacquire_margin_px",
@@ -32,6 +33,33 @@ const char* tracking_mode_name(TrackingMode mode) noexcept {
     case TrackingMode::kSearch: return "search";
   }
   return "unknown";
+}
+
+const char* event_kind_name(EventKind kind) noexcept {
+  switch (kind) {
+    case EventKind::kTargetLost: return "target_lost";
+    case EventKind::kTargetReacquired: return "target_reacquired";
+    case EventKind::kTargetAcquired: return "target_acquired";
+  }
+  return "unknown";
+}
+
+Transition next_mode(TrackingMode from, FrameEvent event, bool ever_tracked, bool first_frame,
+                     bool hold_expired) noexcept {
+  const bool seen = event == FrameEvent::kTargetSeen;
+  switch (from) {
+    case TrackingMode::kTracking:
+      if (seen) return {TrackingMode::kTracking, false, EventKind::kTargetLost};
+      return {hold_expired ? TrackingMode::kSearch : TrackingMode::kHold, true, EventKind::kTargetLost};
+    case TrackingMode::kHold:
+      if (seen) return {TrackingMode::kTracking, true, EventKind::kTargetReacquired};
+      return {hold_expired ? TrackingMode::kSearch : TrackingMode::kHold, false, EventKind::kTargetLost};
+    case TrackingMode::kSearch:
+      if (!seen) return {TrackingMode::kSearch, false, EventKind::kTargetLost};
+      if (ever_tracked) return {TrackingMode::kTracking, true, EventKind::kTargetReacquired};
+      return {TrackingMode::kTracking, !first_frame, EventKind::kTargetAcquired};
+  }
+  return {TrackingMode::kSearch, false, EventKind::kTargetLost};
 }
 
 namespace {
@@ -53,22 +81,53 @@ bool usable_feature(const Camera& camera, const SupervisorParams& sp, const Visi
   return true;
 }
 
-// The altimeter after its gate; updates the filtered climb rate.
-bool gate_height(const SupervisorParams& sp, Scalar measured, Scalar dt, SupervisorState& s) noexcept {
-  const bool plausible = std::isfinite(measured) && measured > 0 &&
-                         (!s.has_height || std::abs(measured - s.height_m) <= sp.max_height_rate_mps * dt);
-  if (!s.has_height) {
-    if (!plausible) return false;
-    s.height_m = measured;
-    s.has_height = true;
-    return true;
+// The feature gates: the accepted rows of `input` into `gated` (same order), and the
+// predictions for the next frame from the accepted rows only (a rejected feature has no
+// prediction next frame and is judged by the other gates alone, so one outlier cannot lock a
+// feature out for good). Returns the number of accepted rows.
+Eigen::Index gate_features(const Camera& camera, const SupervisorParams& sp, const VisionInput& input,
+                           Scalar dt_s, SupervisorState& s, VisionInput& gated) noexcept {
+  const Eigen::Index n = input.features_px.rows();
+  gated.features_px.resize(n, 2);
+  gated.flow_px.resize(n, 2);
+  Mask accepted(n);
+  Eigen::Index used = 0;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    accepted(k) = usable_feature(camera, sp, input, s, k);
+    if (!accepted(k)) continue;
+    gated.features_px.row(used) = input.features_px.row(k);
+    gated.flow_px.row(used) = input.flow_px.row(k);
+    ++used;
   }
-  const Scalar predicted = s.height_m + s.climb_rate_mps * dt;
-  const Scalar h = plausible ? measured : predicted;
-  const Scalar alpha = dt / (sp.rate_filter_s + dt);
-  s.climb_rate_mps += alpha * ((h - s.height_m) / dt - s.climb_rate_mps);
-  s.height_m = h;
-  return plausible;
+  s.predicted_px.resize(n, 2);
+  s.has_prediction.resize(n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    s.has_prediction(k) = accepted(k);
+    if (accepted(k)) s.predicted_px.row(k) = input.features_px.row(k) + dt_s * input.flow_px.row(k);
+  }
+  gated.features_px.conservativeResize(used, 2);
+  gated.flow_px.conservativeResize(used, 2);
+  return used;
+}
+
+// Whether the gated features may be flown on. Tracking goes on with any 3 usable features; a
+// lost (or never seen) target is taken back only when every feature is usable (with
+// reacquire_all_features): a partial view biases the centroid and the radius, and the
+// correction it commands tilts the camera off the target. With the field of view enforced, it
+// must also lie reacquire_margin_px inside the image: the correction tilts the camera by up to
+// max_tilt_rad, which moves the image by f tan(tilt).
+bool features_ready(const Camera& camera, const SupervisorParams& sp, const SupervisorState& s,
+                    const VisionInput& gated, Eigen::Index total) noexcept {
+  const Eigen::Index used = gated.features_px.rows();
+  if (s.mode == TrackingMode::kTracking || !sp.reacquire_all_features) return used >= 3;
+  if (used != total || total < 3) return false;
+  if (!camera.enforce_fov) return true;
+  const Scalar m = sp.reacquire_margin_px;
+  for (Eigen::Index k = 0; k < used; ++k) {
+    const Scalar u = gated.features_px(k, 0), v = gated.features_px(k, 1);
+    if (u < m || u > camera.width_px - m || v < m || v > camera.height_px - m) return false;
+  }
+  return true;
 }
 
 // Level, keep yaw, climb at the search rate (until max_height_m): a PI loop on the
@@ -91,12 +150,88 @@ PositionCommand search_command(const ControllerParams& params, const SupervisorP
   return c;
 }
 
-bool degenerate(Status s) noexcept {
-  return s == Status::kTooFewFeatures || s == Status::kCollinearFeatures ||
-         s == Status::kRankDeficient || s == Status::kBehindCamera || s == Status::kNonFinite;
+// Statuses of outer_loop_step that mean "this view cannot be flown on" (the target counts as
+// not seen), as opposed to a configuration error.
+bool unusable_view(Status s) noexcept {
+  return s == Status::kTooFewFeatures || s == Status::kCollinearFeatures || s == Status::kDegenerateView ||
+         s == Status::kRankDeficient || s == Status::kBehindCamera || s == Status::kNonFinite ||
+         s == Status::kSingularAttitude;
+}
+
+// Runs the outer loop when the frame has what it needs; the status says why not otherwise.
+Status try_outer_loop(const ControllerParams& params, const SupervisorParams& sp, const VisionInput& input,
+                      const SupervisorState& s, const VisionInput& gated, OuterLoopResult& out) noexcept {
+  if (!features_ready(params.camera, sp, s, gated, input.features_px.rows())) return Status::kTargetNotVisible;
+  if (!s.has_height) return Status::kNoAltimeter;
+  if (!input.rpy.allFinite() || !input.omega_B.allFinite()) return Status::kNonFinite;
+  return outer_loop_step(params, gated, out);
+}
+
+// The command of the mode the transition entered (tracking: the outer loop's).
+void fly_mode(const ControllerParams& params, const SupervisorParams& sp, Scalar dt_s,
+              const OuterLoopResult& out, SupervisorState& s, SupervisorReport& report) noexcept {
+  switch (s.mode) {
+    case TrackingMode::kTracking:
+      s.command = out.command;
+      s.last_delta_xi = out.metrology.delta_xi_I;
+      s.last_delta_v = out.velocity.delta_v_I;
+      break;
+    case TrackingMode::kHold:
+      // The position loop on the last estimate of the position error, with the velocity error
+      // taken as zero: steer toward where the target was last seen without building up speed
+      // (a propagated estimate accelerates the vehicle into a fast drift once it levels off).
+      // On overflow the loop leaves the command as it was; the report says so.
+      report.position_status = position_loop(params.position, s.last_delta_xi, Vec3::Zero(), s.command);
+      break;
+    case TrackingMode::kSearch:
+      s.command = search_command(params, sp, dt_s, s);
+      break;
+  }
 }
 
 }  // namespace
+
+bool gate_height(const SupervisorParams& sp, Scalar measured, Scalar dt, SupervisorState& s,
+                 bool& reset) noexcept {
+  reset = false;
+  const bool sane = std::isfinite(measured) && measured > 0;
+  if (!s.has_height) {  // no height known (never, or the prediction left the valid range)
+    if (!sane) return false;
+    reset = s.height_m != 0;  // 0 only before the first reading
+    s.height_m = measured;
+    s.climb_rate_mps = 0;
+    s.has_height = true;
+    s.height_rejections = 0;
+    return true;
+  }
+  const Scalar predicted = s.height_m + s.climb_rate_mps * dt;
+  const bool plausible = sane && std::abs(measured - predicted) <= sp.max_height_rate_mps * dt;
+  if (!plausible && sane) {
+    if (s.height_rejections == 0) s.first_rejected_height_m = measured;
+    ++s.height_rejections;
+    if (s.height_rejections >= sp.height_reset_frames) {
+      // Re-initialise from the measurement; the climb rate from the readings rejected meanwhile.
+      const Scalar span_s = static_cast<Scalar>(s.height_rejections - 1) * dt;
+      s.climb_rate_mps = span_s > 0 ? (measured - s.first_rejected_height_m) / span_s : Scalar(0);
+      if (!std::isfinite(s.climb_rate_mps)) s.climb_rate_mps = 0;
+      s.height_m = measured;
+      s.has_height = true;
+      s.height_rejections = 0;
+      reset = true;
+      return false;
+    }
+  } else if (plausible) {
+    s.height_rejections = 0;
+  }
+  const Scalar h = plausible ? measured : predicted;
+  const Scalar alpha = dt / (sp.rate_filter_s + dt);
+  s.climb_rate_mps += alpha * ((h - s.height_m) / dt - s.climb_rate_mps);
+  s.height_m = h;
+  // A prediction that is not positive (or not finite) is no height: vision waits for a reading.
+  s.has_height = std::isfinite(h) && h > 0;
+  if (!std::isfinite(s.climb_rate_mps)) s.climb_rate_mps = 0;
+  return plausible;
+}
 
 Status supervised_outer_step(const ControllerParams& params, const SupervisorParams& supervisor,
                              const VisionInput& input, Scalar dt_s, SupervisorState& state,
@@ -106,97 +241,45 @@ Status supervised_outer_step(const ControllerParams& params, const SupervisorPar
   if (input.flow_px.rows() != input.features_px.rows()) return Status::kInvalidArgument;
 
   // 1. Gates.
-  report.height_rejected = !gate_height(supervisor, input.height_m, dt_s, state);
+  report.height_rejected = !gate_height(supervisor, input.height_m, dt_s, state, report.height_reset);
   VisionInput gated;
   gated.rpy = input.rpy;
   gated.omega_B = input.omega_B;
   gated.height_m = state.height_m;
-  const Eigen::Index n = input.features_px.rows();
-  gated.features_px.resize(n, 2);
-  gated.flow_px.resize(n, 2);
-  Eigen::Index used = 0;
-  Mask accepted(n);
-  for (Eigen::Index k = 0; k < n; ++k) {
-    accepted(k) = usable_feature(params.camera, supervisor, input, state, k);
-    if (!accepted(k)) continue;
-    gated.features_px.row(used) = input.features_px.row(k);
-    gated.flow_px.row(used) = input.flow_px.row(k);
-    ++used;
-  }
-  // Predictions for the next frame, from the accepted features only: a rejected feature has
-  // no prediction next frame and is judged by the other gates alone (so one outlier cannot
-  // lock a feature out for good).
-  state.predicted_px.resize(n, 2);
-  state.has_prediction.resize(n);
-  for (Eigen::Index k = 0; k < n; ++k) {
-    state.has_prediction(k) = accepted(k);
-    if (accepted(k)) state.predicted_px.row(k) = input.features_px.row(k) + dt_s * input.flow_px.row(k);
-  }
-  gated.features_px.conservativeResize(used, 2);
-  gated.flow_px.conservativeResize(used, 2);
+  const Eigen::Index used = gate_features(params.camera, supervisor, input, dt_s, state, gated);
   report.features_used = static_cast<int>(used);
-  report.features_rejected = static_cast<int>(n - used);
+  report.features_rejected = static_cast<int>(input.features_px.rows() - used);
 
-  // 2. The outer loop, when it has something to work with.
-  // Tracking goes on with any 3 usable features; a lost (or never seen) target is taken back
-  // only when every feature is usable (with reacquire_all_features): a partial view biases the
-  // centroid and the radius, and the correction it commands tilts the camera off the target.
-  // With the field of view enforced, it must also lie reacquire_margin_px inside the image: the
-  // correction tilts the camera by up to max_tilt_rad, which moves the image by f tan(tilt).
-  const bool tracking = state.mode == TrackingMode::kTracking && state.ever_tracked;
-  bool ready = used >= 3;
-  if (!tracking && supervisor.reacquire_all_features) {
-    ready = used == n && n >= 3;
-    const Scalar m = supervisor.reacquire_margin_px;
-    for (Eigen::Index k = 0; ready && params.camera.enforce_fov && k < used; ++k) {
-      const Scalar u = gated.features_px(k, 0), v = gated.features_px(k, 1);
-      ready = u >= m && u <= params.camera.width_px - m && v >= m && v <= params.camera.height_px - m;
-    }
-  }
-  Status status = Status::kTargetNotVisible;
-  if (ready && state.has_height && input.rpy.allFinite() && input.omega_B.allFinite()) {
-    status = outer_loop_step(params, gated, out);
-  }
+  // 2. The event of this frame.
+  const Status status = try_outer_loop(params, supervisor, input, state, gated, out);
   report.outer_status = status;
-  if (status == Status::kOk) {
-    report.target_reacquired = state.has_command && state.mode != TrackingMode::kTracking && state.ever_tracked;
-    report.target_acquired = !state.ever_tracked && state.has_command;
-    state.ever_tracked = true;
-    state.mode = TrackingMode::kTracking;
-    state.command = out.command;
-    state.has_command = true;
-    state.time_lost_s = 0;
-    state.last_delta_xi = out.metrology.delta_xi_I;
-    state.last_delta_v = out.velocity.delta_v_I;
-    return Status::kOk;
-  }
-  if (status != Status::kTargetNotVisible && !degenerate(status) && status != Status::kSingularAttitude) {
+  if (status != Status::kOk && status != Status::kTargetNotVisible && status != Status::kNoAltimeter &&
+      !unusable_view(status)) {
     return status;  // invalid parameters: a configuration error, not a lost target
   }
-  // 3. Lost: hold, then search. Never seen: search from the start.
-  if (!state.ever_tracked) {
-    state.mode = TrackingMode::kSearch;
-    state.time_lost_s += state.has_command ? dt_s : Scalar(0);
-    if (!state.has_height) return Status::kTargetNotVisible;  // not even a height: nothing to fly on
-  } else if (state.mode == TrackingMode::kTracking) {
-    state.mode = TrackingMode::kHold;
+  report.frame = status == Status::kOk ? FrameEvent::kTargetSeen : FrameEvent::kTargetMissing;
+
+  // 3. The transition. The hold timer counts frames flown without the target.
+  // (Leaving tracking the clock starts at 0: with hold_time_s = 0 the loss goes straight to search.)
+  const Scalar lost_for_s = state.mode == TrackingMode::kTracking ? Scalar(0) : state.time_lost_s + dt_s;
+  const bool hold_expired = state.mode != TrackingMode::kSearch && lost_for_s >= supervisor.hold_time_s;
+  const Transition tr = next_mode(state.mode, report.frame, state.ever_tracked, !state.has_command, hold_expired);
+  report.logs_event = tr.logs_event;
+  report.event = tr.event;
+  if (tr.to == TrackingMode::kTracking) {
+    state.ever_tracked = true;
     state.time_lost_s = 0;
-    report.target_lost = true;
-  } else {
+  } else if (state.mode == TrackingMode::kTracking) {
+    state.time_lost_s = 0;  // just lost
+  } else if (state.has_command) {
     state.time_lost_s += dt_s;
   }
-  if (state.mode == TrackingMode::kHold && state.time_lost_s >= supervisor.hold_time_s) {
-    state.mode = TrackingMode::kSearch;
-    state.climb_integral = 0;
-  }
-  if (state.mode == TrackingMode::kHold) {
-    // The position loop on the last estimate of the position error, with the velocity error
-    // taken as zero: steer toward where the target was last seen without building up speed
-    // (a propagated estimate accelerates the vehicle into a fast drift once it levels off).
-    position_loop(params.position, state.last_delta_xi, Vec3::Zero(), state.command);
-  } else if (state.mode == TrackingMode::kSearch) {
-    state.command = search_command(params, supervisor, dt_s, state);
-  }
+  if (tr.to == TrackingMode::kSearch && state.mode != TrackingMode::kSearch) state.climb_integral = 0;
+  state.mode = tr.to;
+
+  // 4. What the new mode flies. Never seen and no height: nothing to fly on.
+  if (!state.ever_tracked && !state.has_height) return Status::kNoAltimeter;
+  fly_mode(params, supervisor, dt_s, out, state, report);
   state.has_command = true;
   return Status::kOk;
 }

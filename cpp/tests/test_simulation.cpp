@@ -27,8 +27,8 @@ TEST(Simulation, ExactModelConvergesAboveTargetAtDesiredHeight) {
   const std::size_t last = tr.samples - 1;
   // The paper's desired height f sqrt(0.2^2 + 0.25^2) / 40 (SPEC section 4.4).
   EXPECT_NEAR(tr.desired_height_m, 213.0 * std::sqrt(0.2 * 0.2 + 0.25 * 0.25) / 40.0, 1e-12);
-  for (int i = 0; i < 3; ++i) EXPECT_NEAR(tr.rel_position_true[3 * last + i], 0.0, 1e-3) << i;
-  EXPECT_NEAR(-tr.position[3 * last + 2], tr.desired_height_m, 1e-3);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(tr[Output::kRelPositionTrue][3 * last + i], 0.0, 1e-3) << i;
+  EXPECT_NEAR(-tr[Output::kPosition][3 * last + 2], tr.desired_height_m, 1e-3);
 }
 
 TEST(Simulation, RecordsEveryFieldWithTheDocumentedWidths) {
@@ -40,13 +40,13 @@ TEST(Simulation, RecordsEveryFieldWithTheDocumentedWidths) {
   ASSERT_EQ(tr.status, Status::kOk);
   const std::size_t T = 51, N = 4;
   EXPECT_EQ(tr.samples, T);
-  EXPECT_EQ(tr.t.size(), T);
-  EXPECT_EQ(tr.position.size(), 3 * T);
-  EXPECT_EQ(tr.features_px.size(), 2 * N * T);
-  EXPECT_EQ(tr.virtual_features_px.size(), 2 * N * T);
-  EXPECT_EQ(tr.rotor_speeds.size(), 4 * T);
-  EXPECT_EQ(tr.switching_inner.size(), T);
-  EXPECT_DOUBLE_EQ(tr.t[T - 1], 1.0);
+  EXPECT_EQ(tr[Output::kT].size(), T);
+  EXPECT_EQ(tr[Output::kPosition].size(), 3 * T);
+  EXPECT_EQ(tr[Output::kFeaturesPx].size(), 2 * N * T);
+  EXPECT_EQ(tr[Output::kVirtualFeaturesPx].size(), 2 * N * T);
+  EXPECT_EQ(tr[Output::kRotorSpeeds].size(), 4 * T);
+  EXPECT_EQ(tr.flags(Output::kSwitchingInner).size(), T);
+  EXPECT_DOUBLE_EQ(tr[Output::kT][T - 1], 1.0);
 }
 
 TEST(Simulation, EscapingTargetIsLostAndReacquired) {
@@ -64,12 +64,12 @@ TEST(Simulation, EscapingTargetIsLostAndReacquired) {
   EXPECT_EQ(tr.events.front().kind, EventKind::kTargetLost);
   EXPECT_GT(tr.events.front().t_s, p.target.escape_start_s);
   EXPECT_EQ(tr.events.back().kind, EventKind::kTargetReacquired);
-  EXPECT_EQ(tr.tracking_mode.back(), static_cast<std::uint8_t>(TrackingMode::kTracking));
-  for (double x : tr.thrust) ASSERT_TRUE(std::isfinite(x));
-  for (double x : tr.torque) ASSERT_TRUE(std::isfinite(x));
-  for (double x : tr.attitude_cmd) ASSERT_TRUE(std::isfinite(x));
+  EXPECT_EQ(tr.flags(Output::kTrackingMode).back(), static_cast<std::uint8_t>(TrackingMode::kTracking));
+  for (double x : tr[Output::kThrust]) ASSERT_TRUE(std::isfinite(x));
+  for (double x : tr[Output::kTorque]) ASSERT_TRUE(std::isfinite(x));
+  for (double x : tr[Output::kAttitudeCmd]) ASSERT_TRUE(std::isfinite(x));
   const std::size_t last = tr.samples - 1;
-  EXPECT_LT(std::hypot(tr.rel_position_true[3 * last], tr.rel_position_true[3 * last + 1]), 0.2);
+  EXPECT_LT(std::hypot(tr[Output::kRelPositionTrue][3 * last], tr[Output::kRelPositionTrue][3 * last + 1]), 0.2);
 }
 
 TEST(Simulation, NeverSeenTargetIsSearchedForWithoutNaN) {
@@ -79,13 +79,13 @@ TEST(Simulation, NeverSeenTargetIsSearchedForWithoutNaN) {
   p.initial.position_I = Vec3(1, 2, -3);  // the paper's start: the target is outside the image
   Trajectory tr;
   simulate(p, tr);
-  EXPECT_EQ(tr.tracking_mode.front(), static_cast<std::uint8_t>(TrackingMode::kSearch));
+  EXPECT_EQ(tr.flags(Output::kTrackingMode).front(), static_cast<std::uint8_t>(TrackingMode::kSearch));
   ASSERT_FALSE(tr.events.empty());
   EXPECT_EQ(tr.events.front().kind, EventKind::kTargetAcquired);  // the climb brought it into view
   double max_height = 0;
-  for (std::size_t i = 0; i < tr.samples; ++i) max_height = std::max(max_height, -tr.position[3 * i + 2]);
+  for (std::size_t i = 0; i < tr.samples; ++i) max_height = std::max(max_height, -tr[Output::kPosition][3 * i + 2]);
   EXPECT_GT(max_height, 3.0);  // it climbed to widen the view
-  for (double x : tr.thrust) ASSERT_TRUE(std::isfinite(x));
+  for (double x : tr[Output::kThrust]) ASSERT_TRUE(std::isfinite(x));
 }
 
 TEST(Simulation, ThrustBelowWeightEndsWithoutNaN) {
@@ -94,8 +94,8 @@ TEST(Simulation, ThrustBelowWeightEndsWithoutNaN) {
   Trajectory tr;
   simulate(p, tr);
   EXPECT_NE(tr.status, Status::kOk);
-  for (double x : tr.position) ASSERT_TRUE(std::isfinite(x));
-  for (double x : tr.thrust) ASSERT_TRUE(std::isfinite(x));
+  for (double x : tr[Output::kPosition]) ASSERT_TRUE(std::isfinite(x));
+  for (double x : tr[Output::kThrust]) ASSERT_TRUE(std::isfinite(x));
 }
 
 TEST(Simulation, SameSeedSameRunDifferentSeedDifferentRun) {
@@ -110,9 +110,9 @@ TEST(Simulation, SameSeedSameRunDifferentSeedDifferentRun) {
   simulate(p, b);
   p.noise.seed = 43;
   simulate(p, c);
-  EXPECT_EQ(a.position, b.position);
-  EXPECT_EQ(a.rel_velocity_est, b.rel_velocity_est);
-  EXPECT_NE(a.position, c.position);
+  EXPECT_EQ(a[Output::kPosition], b[Output::kPosition]);
+  EXPECT_EQ(a[Output::kRelVelocityEst], b[Output::kRelVelocityEst]);
+  EXPECT_NE(a[Output::kPosition], c[Output::kPosition]);
 }
 
 TEST(Batch, ResultsDoNotDependOnTheThreadCount) {
@@ -131,13 +131,13 @@ TEST(Batch, ResultsDoNotDependOnTheThreadCount) {
   ASSERT_EQ(one.size(), runs.size());
   for (std::size_t i = 0; i < runs.size(); ++i) {
     EXPECT_EQ(one[i].status, Status::kOk);
-    EXPECT_EQ(one[i].position, two[i].position) << i;
-    EXPECT_EQ(one[i].position, many[i].position) << i;
+    EXPECT_EQ(one[i][Output::kPosition], two[i][Output::kPosition]) << i;
+    EXPECT_EQ(one[i][Output::kPosition], many[i][Output::kPosition]) << i;
     Trajectory alone;
     simulate(runs[i], alone);
-    EXPECT_EQ(alone.position, one[i].position) << i;  // a run replays on its own
+    EXPECT_EQ(alone[Output::kPosition], one[i][Output::kPosition]) << i;  // a run replays on its own
   }
-  EXPECT_NE(one[0].position, one[1].position);  // distinct streams, distinct noise
+  EXPECT_NE(one[0][Output::kPosition], one[1][Output::kPosition]);  // distinct streams, distinct noise
 }
 
 TEST(Batch, EmptyBatchAndMoreThreadsThanRuns) {

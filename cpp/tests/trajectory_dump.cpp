@@ -16,9 +16,9 @@ int main() {
     return 1;
   }
   for (std::size_t i = 0; i < tr.samples; ++i) {
-    std::printf("%.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", tr.t[i], tr.position[3 * i],
-                tr.position[3 * i + 1], tr.position[3 * i + 2], tr.attitude[3 * i],
-                tr.attitude[3 * i + 1], tr.attitude[3 * i + 2]);
+    std::printf("%.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", tr[uavtrack::Output::kT][i], tr[uavtrack::Output::kPosition][3 * i],
+                tr[uavtrack::Output::kPosition][3 * i + 1], tr[uavtrack::Output::kPosition][3 * i + 2], tr[uavtrack::Output::kAttitude][3 * i],
+                tr[uavtrack::Output::kAttitude][3 * i + 1], tr[uavtrack::Output::kAttitude][3 * i + 2]);
   }
   return 0;
 }

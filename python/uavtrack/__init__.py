@@ -18,7 +18,9 @@ from uavtrack._core import (
     ImageMeasurement,
     Metrology,
     MetrologyParams,
+    STATUS_CODES,
     RankDeficientError,
+    StatusError,
     VelocityEstimate,
     VelocityEstimatorParams,
     __version__,
@@ -44,8 +46,8 @@ from uavtrack._core import (
 )
 from uavtrack.analysis import steady_state
 from uavtrack.export import load
-from uavtrack.scenario import IRREGULAR, RECTANGLE, Scenario
-from uavtrack.simulation import SimulationResult, simulate, simulate_batch
+from uavtrack.scenario import FIELDS, IRREGULAR, RECTANGLE, Scenario
+from uavtrack.simulation import OUTPUTS, SimulationResult, Simulator, simulate, simulate_batch
 
 Controller = _core.Controller
 
@@ -78,10 +80,13 @@ gains_from_convergence_rate = _core.gains_from_convergence_rate
 lyapunov_value = _core.lyapunov_value
 
 __all__ = [
+    "FIELDS",
     "GRAVITY",
     "IRREGULAR",
     "MAX_FEATURES",
+    "OUTPUTS",
     "RECTANGLE",
+    "STATUS_CODES",
     "Camera",
     "Controller",
     "GainConditionWarning",
@@ -91,6 +96,8 @@ __all__ = [
     "RankDeficientError",
     "Scenario",
     "SimulationResult",
+    "Simulator",
+    "StatusError",
     "VelocityEstimate",
     "VelocityEstimatorParams",
     "__version__",

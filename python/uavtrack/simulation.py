@@ -6,7 +6,7 @@ import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -16,104 +16,54 @@ from uavtrack.scenario import Scenario
 TRACKING_MODES = ("tracking", "hold", "search")
 """Names of the supervisor modes, indexed by SimulationResult.tracking_mode."""
 
-ARRAY_FIELDS: tuple[str, ...] = (
-    "t",
-    "position",
-    "velocity",
-    "attitude",
-    "body_rates",
-    "target_position",
-    "target_velocity",
-    "features_px",
-    "virtual_features_px",
-    "centroid_px",
-    "radius_px",
-    "rel_position_est",
-    "rel_position_true",
-    "rel_velocity_est",
-    "rel_velocity_true",
-    "height_error",
-    "thrust",
-    "torque",
-    "attitude_cmd",
-    "rotor_speeds",
-    "switching_outer",
-    "switching_inner",
-    "tracking_mode",
-    "features_rejected",
-    "height_rejected",
-    "frame_dropped",
-)
+class OutputInfo(NamedTuple):
+    """One recorded output as the core's registry defines it (``cpp/src/recorder.cpp``)."""
+
+    name: str
+    unit: str
+    width: int  # components per sample; 0: per feature, shape (T, N, 2)
+    components: str  # comma-separated component names, "" for a scalar
+    frame: str
+    dtype: str  # "float64", "uint8" or "bool"
+    description: str
+
+
+OUTPUTS: dict[str, OutputInfo] = {row["name"]: OutputInfo(**row) for row in _core.output_schema()}
+"""Every recorded output, from the compiled core's registry, in recording order."""
+
+ARRAY_FIELDS: tuple[str, ...] = tuple(OUTPUTS)
 """Names of the time-series fields of :class:`SimulationResult` (first axis time)."""
 
 
-@dataclass(frozen=True, eq=False)
-class SimulationResult:
-    """A recorded closed-loop run. NED frame, SI units; T samples, N target features.
+def _shape(info: OutputInfo) -> str:
+    if info.width == 0:
+        return "(T, N, 2)"
+    return "(T,)" if info.width == 1 else f"(T, {info.width})"
 
-    Attributes:
-        t: (T,) time (s).
-        position, velocity: (T, 3) true UAV position (m) and velocity (m/s), NED.
-        attitude: (T, 3) true (roll, pitch, yaw) (rad).
-        body_rates: (T, 3) true body rates (rad/s).
-        target_position, target_velocity: (T, 3) centroid of the target points (m) and its
-            velocity (m/s).
-        features_px: (T, N, 2) measured real-image features (px), NaN where not visible.
-        virtual_features_px: (T, N, 2) centred virtual-image features (px), NaN where not visible.
-        centroid_px: (T, 2) virtual centroid, eq. (8) (px; (0, 0) is the image centre).
-        radius_px: (T,) observation-circle radius, eq. (10) (px).
-        rel_position_est, rel_position_true: (T, 3) the error state dxi, UAV minus desired point
-            (target centroid at the desired height), estimated by the metrology and true (m).
-        rel_velocity_est, rel_velocity_true: (T, 3) dv, UAV minus target velocity (m/s).
-        height_error: (T,) true e_h = h - z_d (m), positive when too high.
-        thrust: (T,) commanded u1 (N).  torque: (T, 3) commanded tau (N m).
-        attitude_cmd: (T, 3) (phi_d, theta_d, psi_d) (rad).
-        rotor_speeds: (T, 4) rotor speeds (rad/s); zeros with the ideal actuator.
-        switching_outer, switching_inner: (T,) bool, |s| < eps in the position / attitude loop.
-        tracking_mode: (T,) uint8 supervisor mode: 0 tracking, 1 hold (just lost), 2 search
-            (level and climb); see TRACKING_MODES. Estimates are NaN where the mode is not 0.
-        features_rejected: (T,) uint8 feature rows dropped by the gates in the last frame.
-        height_rejected, frame_dropped: (T,) bool, the last altimeter reading was rejected /
-            the last camera frame was lost.
-        events: list of {"t": s, "kind": "target_lost" | "target_reacquired" | "target_acquired"}.
-        desired_height: true z_d from the target geometry (m).
-        status: "ok" or why the run stopped early ("target_not_visible", "diverged", ...).
-        message: a human-readable status with the time it happened.
-        scenario: the scenario that produced it.
-    Measured quantities are held between camera frames (sample-and-hold at the camera rate).
-    """
 
-    t: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    attitude: np.ndarray
-    body_rates: np.ndarray
-    target_position: np.ndarray
-    target_velocity: np.ndarray
-    features_px: np.ndarray
-    virtual_features_px: np.ndarray
-    centroid_px: np.ndarray
-    radius_px: np.ndarray
-    rel_position_est: np.ndarray
-    rel_position_true: np.ndarray
-    rel_velocity_est: np.ndarray
-    rel_velocity_true: np.ndarray
-    height_error: np.ndarray
-    thrust: np.ndarray
-    torque: np.ndarray
-    attitude_cmd: np.ndarray
-    rotor_speeds: np.ndarray
-    switching_outer: np.ndarray
-    switching_inner: np.ndarray
-    tracking_mode: np.ndarray
-    features_rejected: np.ndarray
-    height_rejected: np.ndarray
-    frame_dropped: np.ndarray
-    events: list
-    desired_height: float
-    status: str
-    message: str
-    scenario: Scenario
+def _result_docstring() -> str:
+    lines = [
+        "A recorded closed-loop run. NED frame, SI units; T samples, N target features.",
+        "",
+        "Time series (from the core's output registry; None when not recorded, see ``outputs``):",
+    ]
+    for info in OUTPUTS.values():
+        frame = f", {info.frame}" if info.frame else ""
+        lines.append(f"    {info.name}: {_shape(info)} {info.dtype} [{info.unit}{frame}] {info.description}.")
+    lines += [
+        "Run information:",
+        '    events: list of {"t": s, "kind": "target_lost" | "target_reacquired" | "target_acquired"}.',
+        "    desired_height: true z_d from the target geometry (m).",
+        '    status: "ok" or how the run ended ("target_lost", "ground_contact", "diverged", ...).',
+        "    message: a human-readable status with the time it happened.",
+        "    scenario: the scenario that produced it.",
+        "Measured quantities are held between camera frames (sample-and-hold at the camera rate).",
+    ]
+    return "\n".join(lines)
+
+
+class _ResultMethods:
+    """Methods of :class:`SimulationResult` (its array fields come from the output registry)."""
 
     @property
     def ok(self) -> bool:
@@ -123,17 +73,18 @@ class SimulationResult:
     @property
     def nan_in_commands(self) -> bool:
         """Whether any commanded thrust, torque or attitude is not finite (never, by design)."""
-        return not all(np.isfinite(a).all() for a in (self.thrust, self.torque, self.attitude_cmd))
+        arrays = (self.thrust, self.torque, self.attitude_cmd)  # type: ignore[attr-defined]
+        return not all(np.isfinite(a).all() for a in arrays if a is not None)
 
     @property
     def duration(self) -> float:
         """Last recorded time (s)."""
-        return float(self.t[-1]) if len(self.t) else 0.0
+        return float(self.t[-1]) if len(self.t) else 0.0  # type: ignore[attr-defined]
 
     def __repr__(self) -> str:
         return (
-            f"SimulationResult(scenario={self.scenario.name!r}, controller={self.scenario.controller!r}, "
-            f"samples={len(self.t)}, status={self.status!r})"
+            f"SimulationResult(scenario={self.scenario.name!r}, controller={self.scenario.controller!r}, "  # type: ignore[attr-defined]
+            f"samples={len(self.t)}, status={self.status!r})"  # type: ignore[attr-defined]
         )
 
     def save(self, path: str | Path) -> Path:
@@ -151,18 +102,42 @@ class SimulationResult:
     @classmethod
     def _from_core(cls, raw: dict[str, Any], scenario: Scenario) -> SimulationResult:
         for name in ARRAY_FIELDS:
-            raw[name].setflags(write=False)
-        names = {f.name for f in dataclasses.fields(cls)}
+            if name in raw:
+                raw[name].setflags(write=False)
+        names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
         return cls(**{k: v for k, v in raw.items() if k in names}, scenario=scenario)
 
 
+SimulationResult = dataclasses.make_dataclass(
+    "SimulationResult",
+    [(name, Any, dataclasses.field(default=None)) for name in ARRAY_FIELDS]
+    + [
+        ("events", list, dataclasses.field(default_factory=list)),
+        ("desired_height", float, dataclasses.field(default=float("nan"))),
+        ("status", str, dataclasses.field(default="ok")),
+        ("message", str, dataclasses.field(default="ok")),
+        ("scenario", Any, dataclasses.field(default=None)),
+    ],
+    bases=(_ResultMethods,),
+    frozen=True,
+    eq=False,
+    )
+SimulationResult.__module__ = __name__
+SimulationResult.__doc__ = _result_docstring()
+
+
 def simulate_batch(
-    scenarios: Sequence[Scenario], threads: int = 0, streams: Sequence[int] | None = None
+    scenarios: Sequence[Scenario],
+    threads: int = 0,
+    streams: Sequence[int] | None = None,
+    outputs: Sequence[str] | None = None,
 ) -> list[SimulationResult]:
     """Run independent scenarios in parallel on ``threads`` C++ threads (0: every core), with
     the GIL released. Run ``i`` draws its sensor noise from ``(scenario.seed, streams[i])``
     (default ``streams[i] = i``), so the results do not depend on the thread count and any run
-    can be replayed alone with :func:`simulate_batch` ``([scenario], streams=[i])``."""
+    can be replayed alone with :func:`simulate_batch` ``([scenario], streams=[i])``. Streams are
+    integers in ``[0, 2**60)`` (each run uses a block of 16 generators). ``outputs`` names the
+    time series to record (default: all; time is always recorded). Ctrl-C cancels the batch."""
     scenarios = list(scenarios)
     for i, s in enumerate(scenarios):
         if not isinstance(s, Scenario):
@@ -170,20 +145,89 @@ def simulate_batch(
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 0:
         raise ValueError(f"threads must be an integer >= 0 (0: all cores), got {threads!r}")
     if streams is not None:
-        streams = [int(x) for x in streams]
+        streams = [_stream(x, f"streams[{i}]") for i, x in enumerate(streams)]
         if len(streams) != len(scenarios):
             raise ValueError(
                 f"streams must have one entry per scenario ({len(scenarios)}), got {len(streams)}"
             )
-        if any(x < 0 for x in streams):
-            raise ValueError(f"streams must be non-negative integers, got {min(streams)}")
-    raws = _core.simulate_batch([s.to_config() for s in scenarios], threads, streams)
+    outputs = None if outputs is None else list(outputs)
+    raws = _core.simulate_batch([s.to_config() for s in scenarios], threads, streams, outputs)
     return [SimulationResult._from_core(raw, s) for raw, s in zip(raws, scenarios)]
 
 
-def simulate(scenario: Scenario) -> SimulationResult:
-    """Run ``scenario`` entirely in the compiled core (the GIL is released while it runs)."""
+def _stream(value: Any, name: str) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an integer in [0, 2**60), got {type(value).__name__} {value!r}")
+    if not 0 <= int(value) < 2**60:
+        raise ValueError(f"{name} must be an integer in [0, 2**60), got {value!r}")
+    return int(value)
+
+
+def simulate(scenario: Scenario, outputs: Sequence[str] | None = None) -> SimulationResult:
+    """Run ``scenario`` entirely in the compiled core (the GIL is released while it runs; Ctrl-C
+    stops it within about 20 ms). ``outputs`` names the time series to record (default: all)."""
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario must be a uavtrack.Scenario, got {type(scenario).__name__}")
-    raw = _core.simulate(scenario.to_config())
+    raw = _core.simulate(scenario.to_config(), 0, None if outputs is None else list(outputs))
     return SimulationResult._from_core(raw, scenario)
+
+
+class Simulator:
+    """The closed loop frame by frame, for sensor models written outside the core.
+
+    ``advance()`` runs the plant (and the attitude loop) in C++ up to the next camera instant
+    and returns True while a frame is awaited; read the truth (``state``, ``target``), then hand
+    in the frame with ``submit(features_px, flow_px, rpy, body_rates, height)`` (real-image
+    pixels, origin at the image's top-left corner, u along body x, n along body y; one row per
+    target feature, NaN where not seen), or ``submit_sensor_frame()`` for the built-in ideal
+    sensor model, or ``skip_frame()`` for a lost frame. ``result()`` gives the
+    :class:`SimulationResult` once ``advance()`` returned False. Fed the built-in sensor
+    model's frames, it reproduces :func:`simulate` bit for bit::
+
+        sim = uavtrack.Simulator(scenario)
+        while sim.advance():
+            f = sim.sensor_frame()
+            sim.submit(f["features_px"], f["flow_px"], f["rpy"], f["body_rates"], f["height"])
+        result = sim.result()
+    """
+
+    def __init__(self, scenario: Scenario, stream: int = 0, outputs: Sequence[str] | None = None) -> None:
+        if not isinstance(scenario, Scenario):
+            raise TypeError(f"scenario must be a uavtrack.Scenario, got {type(scenario).__name__}")
+        self.scenario = scenario
+        self._sim = _core.Simulator(
+            scenario.to_config(), _stream(stream, "stream"), None if outputs is None else list(outputs)
+        )
+        self.advance = self._sim.advance
+        self.sensor_frame = self._sim.sensor_frame
+        self.submit = self._sim.submit
+        self.submit_sensor_frame = self._sim.submit_sensor_frame
+        self.skip_frame = self._sim.skip_frame
+
+    @property
+    def time(self) -> float:
+        """Current simulated time (s)."""
+        return float(self._sim.time)
+
+    @property
+    def state(self) -> dict[str, np.ndarray]:
+        """True state: position, velocity (NED), attitude (rpy), body_rates."""
+        return self._sim.state
+
+    @property
+    def target(self) -> dict[str, np.ndarray]:
+        """Target motion: ``offset`` of its points from ``scenario.target_points``, ``velocity``."""
+        return self._sim.target
+
+    @property
+    def mode(self) -> str:
+        """Supervisor mode: tracking, hold or search."""
+        return str(self._sim.mode)
+
+    @property
+    def finished(self) -> bool:
+        return bool(self._sim.finished)
+
+    def result(self) -> SimulationResult:
+        """The recorded run, once finished."""
+        return SimulationResult._from_core(self._sim.result(), self.scenario)

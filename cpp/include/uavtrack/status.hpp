@@ -26,9 +26,15 @@ enum class Status : int {
   kCollinearFeatures,  ///< the virtual features are (nearly) collinear
   kRankDeficient,      ///< the velocity-estimation matrix L_v is rank deficient
   kSingularAttitude,   ///< |cos(pitch)| too small: Euler rates undefined
-  kTargetNotVisible,   ///< fewer than 3 target features visible
+  kTargetNotVisible,   ///< this frame has fewer than 3 usable target features (the frame is skipped)
   kDiverged,           ///< a simulated state left its valid range (simulation only)
   kGroundContact,      ///< the UAV reached the target plane, height <= 0 (simulation only)
+  /// the observation circle is degenerate: its radius vanishes, or the desired height
+  /// z_d = h r / (sigma r_opt) under- or overflows (a target far too small or too large)
+  kDegenerateView,
+  kNoAltimeter,        ///< no plausible altimeter reading has arrived yet: nothing to fly on
+  kEndedTargetLost,    ///< the run ended with the target lost (supervisor in hold or search; simulation only)
+  kCancelled,          ///< the run was cancelled by its caller (e.g. Ctrl-C; simulation only)
 };
 
 /// Short, stable identifier ("ok", "too_few_features", ...): a static string, never null.
