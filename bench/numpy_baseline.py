@@ -1,11 +1,11 @@
-"""A plain NumPy implementation of the uavtrack closed loop (SPEC sections 1-6, errata of section 9).
+"""A plain NumPy implementation of the uavtrack closed loop (docs/model.md §1-§6, errata of §9).
 
 Two purposes:
 
 * the speed baseline of the benchmarks: the same closed loop as the compiled core, written the
   way an engineer would write it in NumPy (one Python iteration per plant step, NumPy small-array
   maths, vectorised over the target features; no numba, no deliberate slowness);
-* an independent cross-check of the C++ core: it is derived from SPEC.md and the paper only (not
+* an independent cross-check of the C++ core: it is derived from the model document (now docs/model.md) and the paper only (not
   from cpp/src), so agreement to rounding means both follow the specification.
 
 Scope (anything else raises ``ValueError``): noise-free sensors, the ideal actuator, the
@@ -16,7 +16,7 @@ in front of the camera (cP_z > 0); the visible subset is used while at least 3 p
 visible, else the run stops with status "target_not_visible". The altimeter reads the height of
 the camera above the target plane (mean z of the target points, 0 for the paper's targets).
 
-Step order within plant step k (t_k = k dt), SPEC section 3 and simulation.hpp:
+Step order within plant step k (t_k = k dt), docs/model.md §3 and simulation.hpp:
 
 1. sample the gyro (noise-free: the true body rates);
 2. at camera instants (k % (plant/camera) == 0): project the target points (5)-(6), their exact
@@ -87,7 +87,7 @@ def d_rot_y(a: float) -> np.ndarray:
 
 
 def rotation(rpy: np.ndarray) -> np.ndarray:
-    """R = Rz(psi) Ry(theta) Rx(phi): body -> inertial (SPEC section 1)."""
+    """R = Rz(psi) Ry(theta) Rx(phi): body -> inertial (docs/model.md §1)."""
     return rot_z(rpy[2]) @ rot_y(rpy[1]) @ rot_x(rpy[0])
 
 
@@ -112,7 +112,7 @@ def thrust_axis(rpy: np.ndarray) -> np.ndarray:
 
 
 def switching(s: np.ndarray, eps: float) -> tuple[np.ndarray, bool]:
-    """Vector switching function n(eps, s) of (22), sign fixed (SPEC section 9 item 1)."""
+    """Vector switching function n(eps, s) of (22), sign fixed (docs/model.md §9 item 1)."""
     norm = float(np.linalg.norm(s))
     if norm < eps:
         return s / eps, True
@@ -287,7 +287,7 @@ def simulate_numpy(scenario: Any) -> dict[str, Any]:
         cP = (P - xi) @ R
         cP_dot = -np.cross(gyro, cP) + (v_t - v) @ R
         # a point is visible when cP_z > 0 (no field of view here); the visible subset is used
-        # while at least 3 points are visible (SPEC sections 3 and 4.4)
+        # while at least 3 points are visible (docs/model.md §3 and §4.4)
         visible = cP[:, 2] > 0.0
         n_vis = int(np.count_nonzero(visible))
         if n_vis < 3:

@@ -1,6 +1,6 @@
 """Shared fixtures and an independent NumPy reference for the uavtrack test suite.
 
-Nothing in the reference below calls uavtrack: it re-derives the SPEC (sections 1, 3, 4) from
+Nothing in the reference below calls uavtrack: it re-derives docs/model.md (§1, §3, §4) from
 scratch so that the tests compare the library against physics, not against itself.
 
 The reference lives in the session fixture ``ref`` (tests are imported with
@@ -15,14 +15,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-# Paper camera (SPEC section 3 / Table 1).
+# Paper camera (docs/model.md §3 / Table 1).
 F_PX = 213.0
 WIDTH_PX = 160.0
 HEIGHT_PX = 120.0
 U0_PX = 80.0
 N0_PX = 60.0
 
-# Paper targets (SPEC section 7).
+# Paper targets (docs/model.md §7).
 RECTANGLE = np.array([[0.2, 0.25, 0.0], [-0.2, 0.25, 0.0], [-0.2, -0.25, 0.0], [0.2, -0.25, 0.0]])
 IRREGULAR = np.array(
     [
@@ -34,7 +34,7 @@ IRREGULAR = np.array(
         [0.15, -0.15, 0.0],
     ]
 )
-# The paper's desired height for the rectangle, r_opt = 40 px, sigma = 1 (SPEC section 4.4).
+# The paper's desired height for the rectangle, r_opt = 40 px, sigma = 1 (docs/model.md §4.4).
 PAPER_Z_D = 213.0 * math.hypot(0.2, 0.25) / 40.0  # 1.70483... m
 
 
@@ -129,7 +129,7 @@ def virtual_from_pixels(px, roll, pitch, f=F_PX, u0=U0_PX, n0=N0_PX) -> np.ndarr
 
 
 def w_matrix(rpy) -> np.ndarray:
-    """W(Phi) of eq. (3), written out from the SPEC."""
+    """W(Phi) of eq. (3), written out from docs/model.md."""
     phi, theta = float(rpy[0]), float(rpy[1])
     sp, cp, ct, tt = math.sin(phi), math.cos(phi), math.cos(theta), math.tan(theta)
     return np.array([[1.0, sp * tt, cp * tt], [0.0, cp, -sp], [0.0, sp / ct, cp / ct]])

@@ -1,4 +1,4 @@
-"""Pinhole camera, optic flow and visibility (SPEC section 3, eqs. (5)-(6))."""
+"""Pinhole camera, optic flow and visibility (docs/model.md §3, eqs. (5)-(6))."""
 
 from __future__ import annotations
 
@@ -174,7 +174,7 @@ def test_fov_not_enforced_keeps_points_outside_image(ref):
 
 
 def test_paper_initial_position_target_outside_image():
-    # SPEC 3: from [1, 2, -3] the paper's target is outside the 160 x 120 image.
+    # docs/model.md §3: from [1, 2, -3] the paper's target is outside the 160 x 120 image.
     rect = np.array([[0.2, 0.25, 0.0], [-0.2, 0.25, 0.0], [-0.2, -0.25, 0.0], [0.2, -0.25, 0.0]])
     rpy = [0.0, 0.0, 0.2]
     seen = ut.observe(rect, [1.0, 2.0, -3.0], rpy, camera=ut.Camera(enforce_fov=True))

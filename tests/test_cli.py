@@ -15,7 +15,7 @@ from uavtrack.cli import main
 
 PAPER_Z_D = 213.0 * math.hypot(0.2, 0.25) / 40.0
 
-# SPEC 7, Table 2, typed in from the SPEC (not imported from the package):
+# docs/model.md §7, Table 2, typed in from docs/model.md (not imported from the package):
 # initial position -> controller -> axis -> (mean, amplitude, accuracy)
 SPEC_TABLE2 = {
     (1.0, 0.8, -4.0): {

@@ -1,9 +1,9 @@
-"""Closed-loop physics of whole simulations (SPEC sections 2, 3, 5, 6, 9).
+"""Closed-loop physics of whole simulations (docs/model.md §2, §3, §5, §6, §9).
 
-Every expectation here is derived from the equations of motion or from the SPEC, not from a
+Every expectation here is derived from the equations of motion or from docs/model.md, not from a
 previous output of the library: convergence above the target at the height fixed by the
 observation circle, the Lyapunov decay rate of Theorem 1, the steady vertical offset caused by
-a mass mismatch (SPEC 9.5), exact velocity estimation, and plant trim.
+a mass mismatch (docs/model.md §9 item 5), exact velocity estimation, and plant trim.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ import pytest
 import uavtrack as ut
 from uavtrack import analysis, presets
 
-G = 9.81  # SPEC section 1
+G = 9.81  # docs/model.md §1
 M_BAR = 2.1  # nominal mass, Table 1
-# SPEC 4.4: z_d = f * R_max / (sigma * r_opt) for the paper's rectangle.
+# docs/model.md §4.4: z_d = f * R_max / (sigma * r_opt) for the paper's rectangle.
 PAPER_Z_D = 213.0 * math.hypot(0.2, 0.25) / 40.0
 CONTROLLERS = ("gs-pd", "pd")
 
@@ -162,7 +162,7 @@ def test_theorem1_rate_is_lost_when_27_is_violated():
     assert excess.max() > 5.0
 
 
-# --- 3. mass mismatch: steady vertical offset (SPEC 9.5) ---------------------------------------
+# --- 3. mass mismatch: steady vertical offset (docs/model.md §9 item 5) ---------------------------------------
 #
 # In a steady hover with zero horizontal error, u1 = m g; the law gives
 # u_z = m_bar g + m_bar K_Pz dxi_z (+ K_eps,z n_z for GS-PD), so
@@ -256,7 +256,7 @@ def test_gs_pd_reduces_vertical_offset_paper_preset(paper_hover_runs):
     assert abs(axis) < abs(vector)
     sc = paper_hover_runs["axis"].scenario
     saturated = -((sc.mass_kg - sc.nominal_mass_kg) * G - sc.K_eps_N[2]) / (sc.nominal_mass_kg * sc.K_P[2])
-    assert saturated == pytest.approx(-0.136, abs=1e-3)  # SPEC 9.5
+    assert saturated == pytest.approx(-0.136, abs=1e-3)  # docs/model.md §9 item 5
     assert axis == pytest.approx(saturated, abs=0.01)
     # "vector" switching: the horizontal part of s steals the unit vector from z.
     assert vector == pytest.approx(-0.25, abs=0.03)

@@ -1,9 +1,9 @@
-"""The step-by-step controller (uavtrack.Controller) and the gain tools, against SPEC 5-6.
+"""The step-by-step controller (uavtrack.Controller) and the gain tools, against docs/model.md §5-§6.
 
 The position loop is checked by physics: the thrust -u1 R(Phi_d) e3 that the commanded thrust
 and attitude produce (R from the independent reference in conftest) must equal the desired
 force F of (20) and point back toward the target. The switching function n(eps, s) is
-re-implemented here from SPEC (22) (sign fixed) and its per-axis variant.
+re-implemented here from eq. (22) of docs/model.md §5 (sign fixed) and its per-axis variant.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ def controller(**overrides) -> ut.Controller:
 
 
 def n_switch(kind: str, eps: float, s: np.ndarray) -> np.ndarray:
-    """SPEC (22) with the sign fixed (vector) and the per-axis clamp (axis)."""
+    """Eq. (22) of docs/model.md §5 with the sign fixed (vector) and the per-axis clamp (axis)."""
     s = np.asarray(s, dtype=float)
     if kind == "axis":
         return np.clip(s / eps, -1.0, 1.0)
@@ -144,7 +144,7 @@ def test_vector_and_axis_switching_differ():
 
 def test_steep_climb_is_clamped_not_flipped(ref):
     # 12 m too high: the PD law asks for u_z < 0; (43) would then command +-180 deg.
-    # SPEC 5: clamp u_z >= u_z,min > 0 first.
+    # docs/model.md §5: clamp u_z >= u_z,min > 0 first.
     sc = presets.hover(controller="pd")
     c = ut.Controller(sc.to_config())
     cmd = c.position_step((0.3, -0.2, -12.0), (0.0, 0.0, 0.0))
@@ -284,7 +284,7 @@ def test_outer_step_rejects_too_few_features():
         c.outer_step(np.zeros((4, 2)) + 80, np.zeros((4, 2)), (0, 0, 0), (0, 0, 0), -1.0)
 
 
-# --- gain design and check (SPEC 5) --------------------------------------------------------
+# --- gain design and check (docs/model.md §5) --------------------------------------------------------
 
 
 def test_lyapunov_value_is_the_quadratic_form(rng):
@@ -325,7 +325,7 @@ def test_check_gains_paper_preset():
     for c in conds.values():
         assert c["satisfied"] == (c["lhs"] >= c["rhs"])
 
-    # Independent numbers. Uncertainty: |dm| = 0.145 kg, max|F_d| from SPEC 2's sinusoids.
+    # Independent numbers. Uncertainty: |dm| = 0.145 kg, max|F_d| from docs/model.md §2's sinusoids.
     t = np.linspace(0.0, 2.0, 200001)
     fd = 0.5 * np.stack([np.sin(2 * np.pi * t), np.cos(np.pi * t), -np.sin(2 * np.pi * t)])
     max_fd = np.linalg.norm(fd, axis=0).max()
@@ -335,7 +335,7 @@ def test_check_gains_paper_preset():
     assert report["bounds"]["max_force_N"] == pytest.approx(max_fd, rel=1e-6)
     h_star = (dm * G + max_fd) / m_up
     assert conds["(26b)"]["rhs"] == pytest.approx(h_star, rel=1e-6)
-    assert conds["(26b)"]["rhs"] == pytest.approx(0.99, abs=0.01)  # SPEC 5
+    assert conds["(26b)"]["rhs"] == pytest.approx(0.99, abs=0.01)  # docs/model.md §5
     assert conds["(26b)"]["lhs"] == pytest.approx(0.3)
     assert conds["(26a)"]["lhs"] == pytest.approx(min(sc.K_eps_N) / m_up)
     assert conds["(27a)"]["lhs"] == pytest.approx(min(sc.K_P) * sc.nominal_mass_kg / m_up)
@@ -343,7 +343,7 @@ def test_check_gains_paper_preset():
     J, Jb = np.array(sc.inertia_kgm2), np.array(sc.nominal_inertia_kgm2)
     assert conds["(48a)"]["lhs"] == pytest.approx(min(np.array(sc.K_P_att) * Jb) / J.max())
     assert conds["(48b)"]["lhs"] == pytest.approx(min(np.array(sc.K_D_att) * Jb) / J.max())
-    # (49a) by about a factor of 2 (SPEC 5)
+    # (49a) by about a factor of 2 (docs/model.md §5)
     assert conds["(49a)"]["lhs"] / conds["(49a)"]["rhs"] == pytest.approx(0.5, abs=0.05)
 
 

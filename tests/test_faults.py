@@ -99,7 +99,7 @@ def test_faults_are_recorded_as_rejections():
 
 def test_outliers_are_gated_not_flown():
     # Gated, an outlier frame loses one corner: the 3-corner centroid is biased by up to about
-    # 0.07 m (SPEC 4.4, visible subset), so the flight moves by under 0.1 m. Ungated (the jump
+    # 0.07 m (docs/model.md §4.4, visible subset), so the flight moves by under 0.1 m. Ungated (the jump
     # gate opened wide), the 60 px outliers move it more than twice as much.
     gated = ut.simulate(presets.hover(duration_s=20.0, feature_outlier_probability=0.1, seed=2))
     clean = ut.simulate(presets.hover(duration_s=20.0))

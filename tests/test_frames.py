@@ -1,4 +1,4 @@
-"""Frames and rotations (SPEC section 1): ZYX Euler angles, R = Rz Ry Rx, W(Phi), wrap_angle."""
+"""Frames and rotations (docs/model.md §1): ZYX Euler angles, R = Rz Ry Rx, W(Phi), wrap_angle."""
 
 from __future__ import annotations
 

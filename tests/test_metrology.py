@@ -1,4 +1,4 @@
-"""Vision metrology: centroid, relative position, observation circle (SPEC section 4.2-4.4)."""
+"""Vision metrology: centroid, relative position, observation circle (docs/model.md §4.2-§4.4)."""
 
 from __future__ import annotations
 
@@ -139,7 +139,7 @@ def test_radius_and_centroid(target_name, rng, ref):
 
 
 def test_irregular_target_desired_height(ref):
-    # SPEC 7 irregular target: its centroid is not the origin (-1/120, -1/40) m.
+    # docs/model.md §7 irregular target: its centroid is not the origin (-1/120, -1/40) m.
     np.testing.assert_allclose(ref.IRREGULAR[:, :2].mean(axis=0), [-0.05 / 6, -0.15 / 6])
     r = _measure_scene(ref.IRREGULAR, np.array([0.5, 0.4, -3.0]), (0.1, 0.2, -1.0))
     expected = 213.0 * _max_radius_3d(ref.IRREGULAR) / 40.0

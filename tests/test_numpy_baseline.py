@@ -1,7 +1,7 @@
 """Cross-check of the compiled core against the independent NumPy closed loop.
 
 bench/numpy_baseline.py re-implements the whole closed loop (plant, camera, metrology,
-velocity estimation, both loops, step order) from SPEC.md and the paper, without reading the
+velocity estimation, both loops, step order) from the model document (now docs/model.md) and the paper, without reading the
 C++ sources. Noise-free, both follow the same arithmetic up to operation order, so they must
 agree to rounding: the tolerances below (1e-9 m, 1e-10 rad, ...) are about four orders of
 magnitude above the observed differences (~1e-13) and far below any modelling difference

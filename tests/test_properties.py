@@ -1570,7 +1570,7 @@ def test_check_gains_bound_that_does_not_fit(value):
     ids=["K_eps_N=1e300", "min_vertical_N=1e300", "sigma=1e-300", "gyro_std=1e300", "setpoint=1e300"],
 )
 def test_simulate_never_records_non_finite_commands(overrides):
-    """SPEC 2: a non-finite number stops the run with a clear status, never NaN/inf in the output.
+    """docs/model.md §2: a non-finite number stops the run with a clear status, never NaN/inf in the output.
     These validated scenarios stop with "diverged", but the last recorded sample holds the
     non-finite command that made them diverge."""
     scenario = presets.hover(duration_s=0.2, **overrides)

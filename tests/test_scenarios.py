@@ -1,4 +1,4 @@
-"""Scenarios and presets: the paper's parameters (SPEC 7), tracking runs, determinism,
+"""Scenarios and presets: the paper's parameters (docs/model.md §7), tracking runs, determinism,
 multi-rate timing and input validation."""
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ TRACKING = {
 }
 
 
-# --- presets carry SPEC 7 / Table 1 -----------------------------------------------------------
+# --- presets carry docs/model.md §7 / Table 1 -----------------------------------------------------------
 
 
 def test_hover_preset_is_table1():
@@ -55,7 +55,7 @@ def test_tracking_presets_are_scenario2(name):
     sc = presets.get(name)
     assert sc.initial_position == pytest.approx((1.0, 1.5, -3.0))
     assert sc.duration_s == pytest.approx(40.0)
-    # SPEC 3 noise: variances 0.5 px^2, 0.5 (px/s)^2, 1e-4 (rad/s)^2
+    # docs/model.md §3 noise: variances 0.5 px^2, 0.5 (px/s)^2, 1e-4 (rad/s)^2
     assert sc.pixel_std_px**2 == pytest.approx(0.5)
     assert sc.flow_std_px_s**2 == pytest.approx(0.5)
     assert sc.gyro_std_rad_s**2 == pytest.approx(1e-4)
@@ -83,7 +83,7 @@ def test_scenario_is_frozen_and_replace_validates():
         sc.replace(not_a_field=1)
 
 
-# --- target motion (SPEC 7, Scenario 2) ------------------------------------------------------
+# --- target motion (docs/model.md §7, Scenario 2) ------------------------------------------------------
 
 
 def test_target_paths_follow_spec():

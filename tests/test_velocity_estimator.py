@@ -1,4 +1,4 @@
-"""Relative velocity by partial velocity evaluation (SPEC section 4.5, eqs. (14)-(16))."""
+"""Relative velocity by partial velocity evaluation (docs/model.md §4.5, eqs. (14)-(16))."""
 
 from __future__ import annotations
 

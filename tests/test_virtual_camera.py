@@ -1,4 +1,4 @@
-"""Virtual-camera reprojection (SPEC section 4.1, eq. (7)) and its exact derivative."""
+"""Virtual-camera reprojection (docs/model.md §4.1, eq. (7)) and its exact derivative."""
 
 from __future__ import annotations
 

@@ -17,7 +17,7 @@
 // last 5 s. Those are the honest bounds for these defaults: the paper's disturbance keeps the
 // horizontal error oscillating with an amplitude of about 0.07 m, and the vector-switching
 // robust term cancels only part of the mass mismatch, leaving the vehicle about 0.25 m low
-// (SPEC section 9 item 5). Exit status 0 when both hold.
+// (docs/model.md §9 item 5). Exit status 0 when both hold.
 
 #include <algorithm>
 #include <chrono>
@@ -177,7 +177,7 @@ class World {
  private:
   ut::Camera camera_;
   ut::RotorParams rotors_;
-  ut::VehicleParams vehicle_{};          // true mass 2.245 kg, true inertia (SPEC section 7)
+  ut::VehicleParams vehicle_{};          // true mass 2.245 kg, true inertia (docs/model.md §7)
   ut::DisturbanceParams disturbance_{};  // the paper's sinusoidal F_d, tau_d
   ut::Points3 target_;                   // the paper's rectangle, static
   ut::Points3 target_vel_;

@@ -1,4 +1,4 @@
-// The pinhole camera (paper eqs. (5)-(6), SPEC section 3): projection, its Jacobian, the exact
+// The pinhole camera (paper eqs. (5)-(6), docs/model.md §3): projection, its Jacobian, the exact
 // optic flow, and what observe() sees.
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// Frames and rotations (SPEC section 1): ZYX Euler angles, R = Rz(yaw) Ry(pitch) Rx(roll),
+// Frames and rotations (docs/model.md §1): ZYX Euler angles, R = Rz(yaw) Ry(pitch) Rx(roll),
 // W(Phi) of paper eq. (3), angle wrapping.
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// Vision metrology (paper eqs. (8)-(13), SPEC section 4.2-4.4): the virtual centroid gives
+// Vision metrology (paper eqs. (8)-(13), docs/model.md §4.2-§4.4): the virtual centroid gives
 // the horizontal error, the observation circle gives the desired height.
 
 #include <cmath>
@@ -16,7 +16,7 @@ using test::matrices_near;
 
 constexpr Scalar kNaN = std::numeric_limits<Scalar>::quiet_NaN();
 
-// SPEC section 4.4: z_d = f sqrt(0.2^2 + 0.25^2) / (sigma r_opt) for the rectangle.
+// docs/model.md §4.4: z_d = f sqrt(0.2^2 + 0.25^2) / (sigma r_opt) for the rectangle.
 const Scalar kRectangleRadius_m = std::sqrt(Scalar(0.2 * 0.2 + 0.25 * 0.25));
 const Scalar kPaperDesiredHeight_m = 213 * kRectangleRadius_m / 40;
 
@@ -205,7 +205,7 @@ TEST(Metrology, BuildingBlocksMatchTheEquations) {
 
 TEST(Metrology, FieldOfViewUsesTheVisibleSubset) {
   // With the field of view enforced, features outside the image are dropped and the
-  // metrology describes the visible subset (SPEC 4.4: a documented bias).
+  // metrology describes the visible subset (docs/model.md §4.4: a documented bias).
   Camera camera;
   camera.enforce_fov = true;
   CameraPose pose;

@@ -25,7 +25,7 @@ TEST(Simulation, ExactModelConvergesAboveTargetAtDesiredHeight) {
   ASSERT_EQ(tr.status, Status::kOk);
   ASSERT_EQ(tr.samples, 4001u);
   const std::size_t last = tr.samples - 1;
-  // The paper's desired height f sqrt(0.2^2 + 0.25^2) / 40 (SPEC section 4.4).
+  // The paper's desired height f sqrt(0.2^2 + 0.25^2) / 40 (docs/model.md §4.4).
   EXPECT_NEAR(tr.desired_height_m, 213.0 * std::sqrt(0.2 * 0.2 + 0.25 * 0.25) / 40.0, 1e-12);
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(tr[Output::kRelPositionTrue][3 * last + i], 0.0, 1e-3) << i;
   EXPECT_NEAR(-tr[Output::kPosition][3 * last + 2], tr.desired_height_m, 1e-3);

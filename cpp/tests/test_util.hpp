@@ -41,13 +41,13 @@ inline Points2 points2(std::initializer_list<Vec2> rows) {
   return P;
 }
 
-/// SPEC section 7: the rectangle target, corners (+-0.2, +-0.25, 0) m.
+/// docs/model.md §7: the rectangle target, corners (+-0.2, +-0.25, 0) m.
 inline Points3 rectangle_target() {
   return points3({Vec3(0.2, 0.25, 0), Vec3(-0.2, 0.25, 0), Vec3(-0.2, -0.25, 0),
                   Vec3(0.2, -0.25, 0)});
 }
 
-/// SPEC section 7: the irregular target of the paper's Fig. 11.
+/// docs/model.md §7: the irregular target of the paper's Fig. 11.
 inline Points3 irregular_target() {
   return points3({Vec3(0.25, -0.05, 0), Vec3(0.10, 0.20, 0), Vec3(-0.20, 0.15, 0),
                   Vec3(-0.25, -0.10, 0), Vec3(-0.10, -0.20, 0), Vec3(0.15, -0.15, 0)});

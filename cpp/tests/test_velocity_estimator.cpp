@@ -1,4 +1,4 @@
-// Relative velocity by partial velocity evaluation (paper eqs. (14)-(16), SPEC section 4.5).
+// Relative velocity by partial velocity evaluation (paper eqs. (14)-(16), docs/model.md §4.5).
 // Noise-free optic flow from observe() must give the true UAV-minus-target velocity to
 // machine precision; the closed-form least squares must match a generic solver.
 
@@ -139,7 +139,7 @@ TEST(VelocityEstimator, AllMotionsCombined) {
 }
 
 TEST(VelocityEstimator, TwoFeaturesAreEnough) {
-  // Two distinct features give 4 equations for 3 unknowns (SPEC: N >= 2).
+  // Two distinct features give 4 equations for 3 unknowns (docs/model.md §4.5: N >= 2).
   std::mt19937 rng(test::kSeed);
   const Points3 P = test::points3({Vec3(0.2, 0.1, 0), Vec3(-0.1, -0.3, 0)});
   for (int i = 0; i < 20; ++i) {

@@ -1,4 +1,4 @@
-// Virtual-camera reprojection (paper eq. (7), SPEC section 4.1), its Jacobians and the exact
+// Virtual-camera reprojection (paper eq. (7), docs/model.md §4.1), its Jacobians and the exact
 // virtual optic flow.
 
 #include <cmath>

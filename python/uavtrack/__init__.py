@@ -1,7 +1,7 @@
 """uavtrack: vision-based control of a rotorcraft UAV tracking an uncooperative ground target.
 
 Implements Zhang, Zhao and Zhou, "Robust Vision-Based Control of a Rotorcraft UAV for
-Uncooperative Target Tracking", Sensors 2020, with the corrections of the project's SPEC.
+Uncooperative Target Tracking", Sensors 2020, with the corrections of docs/model.md.
 The numerics run in the compiled core (``uavtrack._core``); this package re-exports it.
 
 Conventions: NED inertial frame, forward-right-down body frame, the camera frame equal to the

@@ -1,6 +1,6 @@
 """Report of a Monte Carlo campaign (:mod:`uavtrack.campaign`): figures and a markdown summary.
 
-The question (SPEC sections 5 and 9.5): does GS-PD's advantage over the traditional PD hold
+The question (docs/model.md §5 and §9 item 5): does GS-PD's advantage over the traditional PD hold
 across the sampled uncertainty (mass mismatch, disturbances, noise, initial state)? Runs are
 compared in pairs: run ``i`` of both controllers flew the same sampled scenario with the same
 sensor noise. A run that did not complete counts as worse than any completed one.

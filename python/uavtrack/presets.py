@@ -1,4 +1,4 @@
-"""The paper's scenarios as data (SPEC section 7).
+"""The paper's scenarios as data (docs/model.md §7).
 
 Each preset is a function returning a :class:`~uavtrack.Scenario`; keyword arguments override
 any field, e.g. ``presets.hover(controller="pd", initial_position=(1, 2, -3))``.
@@ -42,7 +42,7 @@ EXACT_MODEL: dict[str, Any] = {
 
 def hover(**overrides: Any) -> Scenario:
     """Scenario 1: hover above the static rectangle (Figs. 5-9, Table 2). Noise-free, with the
-    paper's disturbances and the mass mismatch of SPEC section 9 item 5 (m = 2.245 kg)."""
+    paper's disturbances and the mass mismatch of docs/model.md §9 item 5 (m = 2.245 kg)."""
     return Scenario(name="hover", duration_s=60.0, notes="paper Scenario 1").replace(**overrides)
 
 
@@ -87,7 +87,7 @@ def _tracking(name: str, path: str, **overrides: Any) -> Scenario:
         target_path=path,
         initial_position=(1.0, 1.5, -3.0),
         duration_s=40.0,
-        notes="paper Scenario 2 (speeds and radii are ours, SPEC section 7)",
+        notes="paper Scenario 2 (speeds and radii are ours, docs/model.md §7)",
         **PAPER_NOISE,
     ).replace(**overrides)
 

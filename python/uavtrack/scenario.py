@@ -32,7 +32,7 @@ RECTANGLE: tuple[Vector3, ...] = (
     (-0.2, -0.25, 0.0),
     (0.2, -0.25, 0.0),
 )
-"""The paper's rectangular target (SPEC section 7), corners in metres (NED, on z = 0)."""
+"""The paper's rectangular target (docs/model.md §7), corners in metres (NED, on z = 0)."""
 
 IRREGULAR: tuple[Vector3, ...] = (
     (0.25, -0.05, 0.0),

@@ -9,7 +9,7 @@ from uavtrack import presets
 from uavtrack.analysis import steady_state
 from uavtrack.simulation import simulate
 
-# (initial position) -> controller -> axis -> (mean, amplitude, accuracy); SPEC section 7.
+# (initial position) -> controller -> axis -> (mean, amplitude, accuracy); docs/model.md §7.
 PAPER_TABLE2: dict[tuple[float, float, float], dict[str, dict[str, tuple[float, float, float]]]] = {
     (1.0, 0.8, -4.0): {
         "pd": {"x": (8.9e-4, 0.1475, 0.3209), "y": (-0.0051, 0.1360, 0.2985), "z": (-0.5211, 0.0164, 0.5495)},

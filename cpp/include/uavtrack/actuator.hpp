@@ -1,6 +1,6 @@
 #pragma once
 // Actuators: the paper's ideal actuator, or the rotor model of eq. (4) with a mixer,
-// rotor-speed saturation and a first-order motor lag (SPEC section 2).
+// rotor-speed saturation and a first-order motor lag (docs/model.md §2).
 //
 //   u1 = b (w1^2 + w2^2 + w3^2 + w4^2)        rotor 1 aft, 3 forward (on X_b),
 //   u2 = b l (w4^2 - w2^2)                     rotor 2 right, 4 left (on Y_b),

@@ -1,5 +1,5 @@
 #pragma once
-// The gain-switching PD attitude loop (paper eqs. (44)-(45), sign fixed per SPEC section 9
+// The gain-switching PD attitude loop (paper eqs. (44)-(45), sign fixed per docs/model.md §9
 // item 2):
 //
 //   dPhi = Phi - Phi_d (yaw difference wrapped to (-pi, pi]),  dw = omega - omega_d, omega_d = 0
@@ -15,7 +15,7 @@
 
 namespace uavtrack {
 
-/// Attitude-loop parameters. Defaults: the paper's Table 1 (SPEC section 7).
+/// Attitude-loop parameters. Defaults: the paper's Table 1 (docs/model.md §7).
 struct AttitudeLoopParams {
   Scalar k_P = 8;                ///< k'_P: weight of dPhi in s' (45), > 0
   Scalar k_D = 4;                ///< k'_D: weight of d(omega) in s' (45), > 0

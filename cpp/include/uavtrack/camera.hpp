@@ -1,5 +1,5 @@
 #pragma once
-// The downward-looking pinhole camera (paper eqs. (5)-(6), SPEC section 3).
+// The downward-looking pinhole camera (paper eqs. (5)-(6), docs/model.md §3).
 //
 // The camera frame C coincides with the body frame B: the optical axis is +Z_b, the image
 // axis u runs along X_b and the image axis n along Y_b. Pixels are (u, n).

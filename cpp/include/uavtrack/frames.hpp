@@ -1,5 +1,5 @@
 #pragma once
-// Frames and rotations (SPEC section 1).
+// Frames and rotations (docs/model.md §1).
 //
 // Attitude: Euler angles rpy = (roll phi, pitch theta, yaw psi), ZYX order.
 // R_IB = Rz(psi) * Ry(theta) * Rx(phi) maps body vectors to the inertial (NED) frame,

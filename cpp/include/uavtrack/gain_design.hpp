@@ -1,7 +1,7 @@
 #pragma once
 // Gain design from the desired convergence rate (paper eqs. (28), (32), (50)), the Lyapunov
 // function of Theorem 1 (30)-(31), and a check of the gain conditions (26)-(27), (48)-(49)
-// for given uncertainty bounds (SPEC section 5).
+// for given uncertainty bounds (docs/model.md §5).
 
 #include <array>
 

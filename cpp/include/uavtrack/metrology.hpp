@@ -1,5 +1,5 @@
 #pragma once
-// Vision metrology on the virtual image plane (paper eqs. (8)-(13), SPEC section 4.2-4.4).
+// Vision metrology on the virtual image plane (paper eqs. (8)-(13), docs/model.md §4.2-§4.4).
 //
 // From N >= 3 non-collinear target features, the altimeter height h and the attitude:
 //   centroid (8)            vp_g = mean_k vp_k                                   (px)

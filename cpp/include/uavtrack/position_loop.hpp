@@ -1,5 +1,5 @@
 #pragma once
-// The gain-switching PD position loop (paper eqs. (20)-(23), SPEC section 5) and the thrust
+// The gain-switching PD position loop (paper eqs. (20)-(23), docs/model.md §5) and the thrust
 // and attitude extraction (43).
 //
 //   s = k_P dxi + k_D dv                                          (23)
@@ -18,7 +18,7 @@
 
 namespace uavtrack {
 
-/// Position-loop parameters. Defaults: the paper's Table 1 (SPEC section 7).
+/// Position-loop parameters. Defaults: the paper's Table 1 (docs/model.md §7).
 struct PositionLoopParams {
   Scalar k_P = 1;                 ///< weight of dxi in s = k_P dxi + k_D dv (23) (1/s^2 scale), > 0
   Scalar k_D = Scalar(1.44);      ///< weight of dv in s (23), > 0

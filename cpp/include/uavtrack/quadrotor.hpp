@@ -1,5 +1,5 @@
 #pragma once
-// The quadrotor plant (paper eqs. (1)-(3), SPEC section 2): rigid-body dynamics with
+// The quadrotor plant (paper eqs. (1)-(3), docs/model.md §2): rigid-body dynamics with
 // disturbances, integrated with a fixed-step RK4.
 //
 //   xi_dot = v
@@ -14,7 +14,7 @@
 namespace uavtrack {
 
 /// True physical parameters of the vehicle (the controllers know only nominal ones).
-/// Default mass: 2.245 kg, the mismatch implied by the paper's Table 2 (SPEC section 9 item 5).
+/// Default mass: 2.245 kg, the mismatch implied by the paper's Table 2 (docs/model.md §9 item 5).
 struct VehicleParams {
   Scalar mass_kg = Scalar(2.245);
   Vec3 inertia_kgm2 = Vec3(Scalar(0.0096), Scalar(0.0098), Scalar(0.016));  ///< diagonal of J

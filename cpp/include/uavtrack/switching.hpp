@@ -1,6 +1,6 @@
 #pragma once
 // The switching function n(eps, s) of the gain-switching PD loops (paper eqs. (21)-(22),
-// sign fixed per SPEC section 9 item 1), and where the robust term is applied.
+// sign fixed per docs/model.md §9 item 1), and where the robust term is applied.
 
 #include "uavtrack/status.hpp"
 #include "uavtrack/types.hpp"

@@ -1,13 +1,13 @@
 #pragma once
 // The ground target: a rigid set of points on the plane z = 0 that translates (no rotation)
-// along a path (SPEC section 7, Scenario 2).
+// along a path (docs/model.md §7, Scenario 2).
 
 #include "uavtrack/status.hpp"
 #include "uavtrack/types.hpp"
 
 namespace uavtrack {
 
-/// How the target moves on the ground (SPEC section 7, Scenario 2).
+/// How the target moves on the ground (docs/model.md §7, Scenario 2).
 enum class TargetPath : int {
   kStatic = 0,             ///< does not move (Scenario 1)
   kCircle = 1,             ///< (R sin wt, R (1 - cos wt)), w = speed / R

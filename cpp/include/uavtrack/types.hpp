@@ -33,7 +33,7 @@ using Scalar = double;
 inline constexpr int kMaxFeatures = UAVTRACK_MAX_FEATURES;
 static_assert(kMaxFeatures >= 3, "UAVTRACK_MAX_FEATURES must be at least 3");
 
-/// Standard gravity, m/s^2 (SPEC section 1).
+/// Standard gravity, m/s^2 (docs/model.md §1).
 inline constexpr Scalar kGravity = Scalar(9.81);
 
 // Fixed-size vectors and matrices (column vectors; frames and units are given where used).

@@ -1,5 +1,5 @@
 #pragma once
-// Relative velocity by "partial velocity evaluation" (paper eqs. (14)-(16), SPEC section 4.5).
+// Relative velocity by "partial velocity evaluation" (paper eqs. (14)-(16), docs/model.md §4.5).
 //
 // For each virtual feature vp_k (centred, px) of a flat target at depth h:
 //   d(vp_k)/dt = L_vk dv_V + L_psik psi_dot,

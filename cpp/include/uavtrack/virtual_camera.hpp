@@ -1,5 +1,5 @@
 #pragma once
-// Virtual-camera reprojection (paper eq. (7), SPEC section 4.1) and its exact derivative.
+// Virtual-camera reprojection (paper eq. (7), docs/model.md §4.1) and its exact derivative.
 //
 // The virtual camera frame V shares the camera's origin but is rotated by R_psi only: its
 // image plane stays parallel to the ground. A real pixel (u, n) is reprojected through
