@@ -204,3 +204,12 @@ def test_ctrl_c_stops_a_long_run_quickly():
     elapsed = time.perf_counter() - start
     timer.cancel()
     assert elapsed < 0.2 + 0.3
+
+
+def test_docs_scenario_table_is_generated_from_the_schema():
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "docs" / "scenario.md"
+    assert path.read_text(encoding="utf-8") == ut.scenario.markdown_table(), (
+        "docs/scenario.md is out of date: python -m uavtrack.scenario > docs/scenario.md"
+    )

@@ -246,3 +246,50 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, tuple):
         return [_jsonable(v) for v in value]
     return value
+
+
+def markdown_table() -> str:
+    """The reference of every scenario parameter and recorded output as markdown: the text of
+    ``docs/scenario.md``, generated from the core's schema and output registry (a test keeps
+    the committed file equal to it; regenerate with ``python -m uavtrack.scenario``)."""
+    lines = [
+        "# Scenario parameters and recorded outputs",
+        "",
+        "Generated from the compiled core's scenario schema (`cpp/src/scenario_schema.cpp`) and",
+        "output registry (`cpp/src/recorder.cpp`) by `python -m uavtrack.scenario > docs/scenario.md`;",
+        "do not edit by hand. Defaults are the paper's Scenario 1 with the GS-PD controller",
+        "(docs/model.md §7). `robust_position` and `robust_attitude` are set by the Python",
+        "`Scenario`'s `controller` and `robust_loops`.",
+        "",
+        "## Parameters",
+        "",
+        "| key | type | unit | default | description |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    group = None
+    for info in FIELDS.values():
+        if info.group != group:
+            group = info.group
+            lines.append(f"| **{group}** | | | | |")
+        kind = info.type + (f" ({', '.join(info.choices)})" if info.choices else "")
+        default = _jsonable(info.default)
+        lines.append(f"| `{info.key}` | {kind} | {info.unit} | `{default}` | {info.description} |")
+    lines += [
+        "",
+        "## Recorded outputs",
+        "",
+        "T samples, N target features; width 0 means one (u, n) pair per feature.",
+        "",
+        "| name | shape | dtype | unit | frame | description |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for row in _core.output_schema():
+        shape = "(T, N, 2)" if row["width"] == 0 else ("(T,)" if row["width"] == 1 else f"(T, {row['width']})")
+        lines.append(
+            f"| `{row['name']}` | {shape} | {row['dtype']} | {row['unit']} | {row['frame']} | {row['description']} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(markdown_table(), end="")
