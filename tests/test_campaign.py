@@ -15,7 +15,7 @@ pd = pytest.importorskip("pandas")
 pytest.importorskip("pyarrow")
 
 import uavtrack as ut  # noqa: E402
-from uavtrack import analysis, campaign_report  # noqa: E402
+from uavtrack import analysis  # noqa: E402
 from uavtrack.campaign import (  # noqa: E402
     METRICS,
     Campaign,
@@ -31,6 +31,7 @@ from uavtrack.campaign import (  # noqa: E402
     run_metrics,
     uniform,
 )
+from uavtrack.campaign import report as campaign_report  # noqa: E402
 
 CAMPAIGNS = Path(__file__).resolve().parents[1] / "campaigns"
 
@@ -286,7 +287,7 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_table(tmp_path):
     ],
 )
 def test_a_bad_description_names_its_key(change, message, monkeypatch):
-    monkeypatch.setattr("uavtrack.campaign.simulate_batch", _never_simulate)
+    monkeypatch.setattr("uavtrack.campaign.run.simulate_batch", _never_simulate)
     config = {**TINY.to_dict(), **change}
     with pytest.raises(CampaignError, match=message):
         Campaign.from_dict(config)
@@ -295,7 +296,7 @@ def test_a_bad_description_names_its_key(change, message, monkeypatch):
 def test_a_bad_sampled_value_fails_before_any_run(monkeypatch, tmp_path):
     # normal(2.2, 1.0) draws a negative mass in some run: found before anything runs.
     c = Campaign(runs=50, params={"mass_kg": normal(2.2, 1.0)}, scenario={"duration_s": 1.0})
-    monkeypatch.setattr("uavtrack.campaign.simulate_batch", _never_simulate)
+    monkeypatch.setattr("uavtrack.campaign.run.simulate_batch", _never_simulate)
     with pytest.raises(
         CampaignError, match=r"run \d+ \(mass_kg = -[0-9.]+\): mass_kg must be finite and > 0"
     ):
@@ -358,7 +359,7 @@ def test_the_command_line_runs_resumes_and_reports(tmp_path, capsys):
     assert _cli(["campaign", str(config), "--out", str(out), "--workers", "2", "--no-progress"]) == 0
     printed = capsys.readouterr().out
     assert "z: GS-PD better than PD in" in printed
-    for name in ("results.parquet", "results.csv", "report.md", "robustness_map.png", "campaign.json"):
+    for name in ("results.parquet", "results.csv", "report.md", "robustness_map.png", "manifest.json"):
         assert (out / name).is_file(), name
     assert len(list((out / "chunks").glob("chunk-*.parquet"))) == 3
     # Again without --resume: refused; with it: nothing left to run, the same table.

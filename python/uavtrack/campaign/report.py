@@ -1,12 +1,13 @@
 """Report of a Monte Carlo campaign (:mod:`uavtrack.campaign`): figures and a markdown summary.
 
-The question (SPEC sections 5 and 9.5): does GS-PD's advantage over the traditional PD hold
+The question (docs/model.md §5 and §9 item 5): does GS-PD's advantage over the traditional PD hold
 across the sampled uncertainty (mass mismatch, disturbances, noise, initial state)? Runs are
 compared in pairs: run ``i`` of both controllers flew the same sampled scenario with the same
 sensor noise. A run that did not complete counts as worse than any completed one.
 
 Figures are built on :class:`matplotlib.figure.Figure` (no pyplot state, no backend choice)
-and returned; :func:`write_report` saves them with ``DIR/report.md``.
+and returned; :func:`write_report` saves them with ``DIR/report.md`` (each file written
+atomically: a failed write leaves the previous file as it was).
 """
 
 from __future__ import annotations
@@ -18,12 +19,13 @@ import numpy as np
 from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 
+from uavtrack._io import OutputPathError, atomic_open, atomic_path
 from uavtrack.analysis import AXES
 
 if TYPE_CHECKING:
     import pandas as pd
 
-    from uavtrack.campaign import Campaign
+    from uavtrack.campaign.config import Campaign
 
 HOLDS_FRACTION = 0.95
 """GS-PD's advantage on an axis "holds" when it beats PD in this fraction of the
@@ -319,59 +321,64 @@ def _fmt_acc(stats: dict[str, float] | None) -> str:
     return f"{stats['median']:.4f} [{stats['p05']:.4f}, {stats['p95']:.4f}]"
 
 
-def markdown(table: pd.DataFrame, campaign: Campaign | None = None, figures: tuple[str, ...] = ()) -> str:
-    """The text of ``report.md``."""
-    s = summarize(table)
+def _header_lines(campaign: Campaign) -> list[str]:
+    lines = [
+        f"Preset `{campaign.preset}`, {campaign.runs} runs x {len(campaign.controllers)} controllers "
+        f"({', '.join(LABELS.get(c, c) for c in campaign.controllers)}), master seed {campaign.seed}, "
+        f"recorded at {campaign.record_rate_hz:g} Hz; steady-state window "
+        + (
+            "the second half of each run."
+            if campaign.window_start_s is None
+            else f"from {campaign.window_start_s:g} s."
+        ),
+        "",
+    ]
+    spec = campaign.to_dict()
+    if spec["scenario"]:
+        lines.append(
+            "Fixed changes to the preset: "
+            + ", ".join(f"`{k} = {v}`" for k, v in spec["scenario"].items())
+            + "."
+        )
+        lines.append("")
+    if campaign.params:
+        lines += [
+            "Sampled fields (run i draws from `default_rng([seed, i])`; both controllers fly the same draws and the same sensor noise):",
+            "",
+        ]
+        lines += [f"- `{k}`: `{d}`" for k, d in campaign.params.items()]
+        lines.append("")
+    return lines
+
+
+def _verdict_lines(s: dict[str, Any]) -> list[str]:
+    lines = ["## Verdict", ""]
+    if "paired" not in s:
+        return [*lines, "The campaign does not fly both PD and GS-PD: no paired comparison."]
+    for axis, p in s["paired"].items():
+        verdict = "**holds**" if p["holds"] else "**does not hold**"
+        lines.append(
+            f"- {axis}: GS-PD's accuracy is better than PD's in {100 * p['gs-pd_better']:.1f} % of "
+            f"{p['runs']} paired runs (median ratio GS-PD/PD {p['median_ratio']:.2f}); its median is better in "
+            f"{p['bins_better']} of {len(p['bins'])} populated mass x disturbance bins: the advantage {verdict} "
+            "across the sampled uncertainty."
+        )
+    return [
+        *lines,
+        "",
+        f'"Holds" means: GS-PD better in >= {100 * HOLDS_FRACTION:g} % of the paired runs and a '
+        f"better median in every bin of the robustness map with >= {MIN_BIN_RUNS} runs ({MAP_BINS} x {MAP_BINS} "
+        "bins over the sampled range). A run that did not complete counts as worse than any completed one; "
+        "runs neither controller completed are left out.",
+    ]
+
+
+def _table_lines(s: dict[str, Any]) -> list[str]:
+    """Failures, accuracy and the other medians, one table each."""
     controllers = s["controllers"]
-    name = campaign.name if campaign is not None else "campaign"
-    lines = [f"# Campaign `{name}`", ""]
-    if campaign is not None:
-        lines += [
-            f"Preset `{campaign.preset}`, {campaign.runs} runs x {len(campaign.controllers)} controllers "
-            f"({', '.join(LABELS.get(c, c) for c in campaign.controllers)}), master seed {campaign.seed}, "
-            f"recorded at {campaign.record_rate_hz:g} Hz; steady-state window "
-            + (
-                "the second half of each run."
-                if campaign.window_start_s is None
-                else f"from {campaign.window_start_s:g} s."
-            ),
-            "",
-        ]
-        spec = campaign.to_dict()
-        if spec["scenario"]:
-            lines.append(
-                "Fixed changes to the preset: "
-                + ", ".join(f"`{k} = {v}`" for k, v in spec["scenario"].items())
-                + "."
-            )
-            lines.append("")
-        if campaign.params:
-            lines += [
-                "Sampled fields (run i draws from `default_rng([seed, i])`; both controllers fly the same draws and the same sensor noise):",
-                "",
-            ]
-            lines += [f"- `{k}`: `{d}`" for k, d in campaign.params.items()]
-            lines.append("")
-    lines += ["## Verdict", ""]
-    if "paired" in s:
-        for axis, p in s["paired"].items():
-            verdict = "**holds**" if p["holds"] else "**does not hold**"
-            lines.append(
-                f"- {axis}: GS-PD's accuracy is better than PD's in {100 * p['gs-pd_better']:.1f} % of "
-                f"{p['runs']} paired runs (median ratio GS-PD/PD {p['median_ratio']:.2f}); its median is better in "
-                f"{p['bins_better']} of {len(p['bins'])} populated mass x disturbance bins: the advantage {verdict} "
-                "across the sampled uncertainty."
-            )
-        lines += [
-            "",
-            f'"Holds" means: GS-PD better in >= {100 * HOLDS_FRACTION:g} % of the paired runs and a '
-            f"better median in every bin of the robustness map with >= {MIN_BIN_RUNS} runs ({MAP_BINS} x {MAP_BINS} "
-            "bins over the sampled range). A run that did not complete counts as worse than any completed one; "
-            "runs neither controller completed are left out.",
-        ]
-    else:
-        lines.append("The campaign does not fly both PD and GS-PD: no paired comparison.")
-    lines += [
+    names = " | ".join(LABELS.get(c, c) for c in controllers)
+    rule = "| --- |" + " --- |" * len(controllers)
+    lines = [
         "",
         "## Failures",
         "",
@@ -390,39 +397,49 @@ def markdown(table: pd.DataFrame, campaign: Campaign | None = None, figures: tup
         "",
         "Median [5th, 95th percentile] of |mean| + 3 std over the completed runs.",
         "",
-        "| axis | " + " | ".join(LABELS.get(c, c) for c in controllers) + " |",
-        "| --- |" + " --- |" * len(controllers),
+        f"| axis | {names} |",
+        rule,
     ]
     for axis in AXES:
         lines.append(
             f"| {axis} | " + " | ".join(_fmt_acc(s["accuracy"][c][axis]) for c in controllers) + " |"
         )
-    lines += [
-        "",
-        "## Other metrics (medians over all runs unless stated)",
-        "",
-        "| metric | " + " | ".join(LABELS.get(c, c) for c in controllers) + " |",
-        "| --- |" + " --- |" * len(controllers),
-    ]
+    lines += ["", "## Other metrics (medians over all runs unless stated)", "", f"| metric | {names} |", rule]
     for metric in s["medians"][controllers[0]]:
         lines.append(
             f"| {metric} | " + " | ".join(f"{s['medians'][c][metric]:.4g}" for c in controllers) + " |"
         )
-    if "paired" in s and s["paired"]["z"]["bins"]:
-        lines += [
-            "",
-            "## Robustness map, z (medians per bin, m)",
-            "",
-            "| mass mismatch (%) | max disturbance force (N) | runs | PD | GS-PD | GS-PD better |",
-            "| --- | --- | --- | --- | --- | --- |",
-        ]
-        for b in s["paired"]["z"]["bins"]:
-            lo, hi = b["mass_mismatch"]
-            dlo, dhi = b["disturbance_force_max_N"]
-            lines.append(
-                f"| {100 * lo:+.1f} to {100 * hi:+.1f} | {dlo:.2f} to {dhi:.2f} | {b['runs']} | "
-                f"{b['pd_median']:.4f} | {b['gs-pd_median']:.4f} | {100 * b['gs-pd_better']:.0f} % |"
-            )
+    return lines
+
+
+def _map_lines(s: dict[str, Any]) -> list[str]:
+    if "paired" not in s or not s["paired"]["z"]["bins"]:
+        return []
+    lines = [
+        "",
+        "## Robustness map, z (medians per bin, m)",
+        "",
+        "| mass mismatch (%) | max disturbance force (N) | runs | PD | GS-PD | GS-PD better |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for b in s["paired"]["z"]["bins"]:
+        lo, hi = b["mass_mismatch"]
+        dlo, dhi = b["disturbance_force_max_N"]
+        lines.append(
+            f"| {100 * lo:+.1f} to {100 * hi:+.1f} | {dlo:.2f} to {dhi:.2f} | {b['runs']} | "
+            f"{b['pd_median']:.4f} | {b['gs-pd_median']:.4f} | {100 * b['gs-pd_better']:.0f} % |"
+        )
+    return lines
+
+
+def markdown(table: pd.DataFrame, campaign: Campaign | None = None, figures: tuple[str, ...] = ()) -> str:
+    """The text of ``report.md``."""
+    s = summarize(table)
+    name = campaign.name if campaign is not None else "campaign"
+    lines = [f"# Campaign `{name}`", ""]
+    if campaign is not None:
+        lines += _header_lines(campaign)
+    lines += _verdict_lines(s) + _table_lines(s) + _map_lines(s)
     if figures:
         lines += ["", "## Figures", ""]
         lines += [f"![{f}]({f})" for f in figures]
@@ -432,21 +449,29 @@ def markdown(table: pd.DataFrame, campaign: Campaign | None = None, figures: tup
 def write_report(
     table: pd.DataFrame, directory: str | Path, campaign: Campaign | None = None, dpi: int = 110
 ) -> list[Path]:
-    """Write the figures (PNG) and ``report.md`` to ``directory``; the paths written."""
+    """Write the figures (PNG) and ``report.md`` to ``directory`` (each atomically); the paths
+    written. A path that cannot be written raises :class:`~uavtrack._io.OutputPathError`."""
     out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
     figures = {
-        "accuracy.png": accuracy_figure(table),
-        "failures.png": failure_figure(table),
-        "robustness_map.png": robustness_figure(table),
+        "accuracy.png": accuracy_figure,
+        "failures.png": failure_figure,
+        "robustness_map.png": robustness_figure,
     }
     if {"pd", "gs-pd"} <= set(table["controller"]):
-        figures["paired_accuracy.png"] = paired_figure(table)
+        figures["paired_accuracy.png"] = paired_figure
     written = []
-    for name, fig in figures.items():
-        fig.savefig(out / name, dpi=dpi)
-        written.append(out / name)
-    report = out / "report.md"
-    report.write_text(markdown(table, campaign, tuple(figures)))
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for name, make in figures.items():
+            with atomic_path(out / name) as tmp:
+                make(table).savefig(tmp, dpi=dpi)
+            written.append(out / name)
+        report = out / "report.md"
+        with atomic_open(report) as f:
+            f.write(markdown(table, campaign, tuple(figures)))
+    except OSError as exc:
+        raise OutputPathError(
+            f"{exc.filename or out}: cannot write the report: {exc.strerror or exc}"
+        ) from None
     written.append(report)
     return written
