@@ -28,6 +28,7 @@ from uavtrack.campaign.distributions import (
     extremes,
     number,
     plain,
+    shown,
     suggest,
 )
 from uavtrack.scenario import CONTROLLERS, Scenario
@@ -319,7 +320,7 @@ class Campaign:
         try:
             return [base.replace(**sample, controller=c, name=f"{self.name}-{run}") for c in self.controllers]
         except (ValueError, TypeError) as exc:
-            drawn = ", ".join(f"{k} = {plain(v)}" for k, v in sample.items())
+            drawn = ", ".join(f"{k} = {shown(v)}" for k, v in sample.items())
             raise CampaignError(f"run {run} ({drawn}): {exc}") from None
 
     def check(self, sample_runs: int = CHECK_RUNS) -> None:
@@ -342,7 +343,7 @@ class Campaign:
             edges = extremes(dist, FIELD_KINDS[name], getattr(base, name))
             for label, value in edges:
                 self._try(
-                    base, {name: value}, f"params.{name}: {dist} at its {label} ({name} = {plain(value)})"
+                    base, {name: value}, f"params.{name}: {dist} at its {label} ({name} = {shown(value)})"
                 )
             firsts[name], lasts[name] = edges[0][1], edges[-1][1]
         self._try(

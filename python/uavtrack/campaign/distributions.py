@@ -155,6 +155,15 @@ def plain(value: Any) -> Any:
     return value
 
 
+def shown(value: Any) -> str:
+    """A sampled value for a message: floats to 6 significant digits, vectors as [a, b, c]."""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(shown(v) for v in value) + "]"
+    if isinstance(value, (float, np.floating)):
+        return f"{float(value):.6g}"
+    return str(value)
+
+
 def is_number(x: Any) -> bool:
     """A real number that is not a bool."""
     return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))

@@ -256,12 +256,7 @@ class Store:
         """Write chunk ``index`` (atomically) and then its manifest entry."""
         path = chunk_path(self.directory, index)
         runs = self.campaign.chunks[index]
-        try:
-            with atomic_path(path) as tmp:
-                table.to_parquet(tmp, index=False)
-                sha, size = _sha256(tmp), tmp.stat().st_size
-        except OSError as exc:
-            raise OutputPathError(f"{path}: cannot write the chunk: {exc.strerror or exc}") from None
+        sha, size = self._write_file(path, table)
         self.entries[index] = {
             "index": index,
             "file": f"chunks/{path.name}",
@@ -273,6 +268,16 @@ class Store:
             "written": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         }
         self.save()
+
+    @staticmethod
+    def _write_file(path: Path, table: pd.DataFrame) -> tuple[str, int]:
+        """Write ``table`` to ``path`` atomically; its SHA-256 and size."""
+        try:
+            with atomic_path(path) as tmp:
+                table.to_parquet(tmp, index=False)
+                return _sha256(tmp), tmp.stat().st_size
+        except OSError as exc:
+            raise OutputPathError(f"{path}: cannot write the chunk: {exc.strerror or exc}") from None
 
     def read_chunks(self, indices: Sequence[int]) -> list[pd.DataFrame]:
         """The tables of chunks ``indices``; a chunk that cannot be read loses its manifest
