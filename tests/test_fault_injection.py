@@ -127,12 +127,16 @@ def _wait_paused(proc: subprocess.Popen) -> None:
         raise AssertionError(f"the campaign did not pause: {line!r} {proc.communicate()}")
 
 
-def _resume(config: Path, out: Path, capsys) -> list[str]:
-    """``uavtrack campaign --resume`` in this process; its stderr lines."""
-    assert (
-        main(["campaign", str(config), "--out", str(out), "--resume", "--no-progress", "--workers", "1"]) == 0
-    )
-    return capsys.readouterr().err.splitlines()
+def _resume(config: Path, out: Path, capsys, cli: bool = False) -> list[str]:
+    """Resume in this process; the messages (``cli``: ``uavtrack campaign --resume`` and its
+    stderr lines, the report included; else ``run_campaign``, which writes the table only)."""
+    if cli:
+        argv = ["campaign", str(config), "--out", str(out), "--resume", "--no-progress", "--workers", "1"]
+        assert main(argv) == 0
+        return capsys.readouterr().err.splitlines()
+    said: list[str] = []
+    run_campaign(Campaign.from_toml(config), out, threads=1, resume=True, log=said.append)
+    return [f"uavtrack: {line}" for line in said]
 
 
 def _assert_reference(out: Path, reference) -> None:
@@ -215,7 +219,7 @@ def test_damaged_chunks_are_found_reported_and_run_again(setup, capsys):
     shutil.copytree(root / "reference", out)
     size = chunk_path(out, 0).stat().st_size
     _corrupt(out)
-    lines = _resume(config, out, capsys)
+    lines = _resume(config, out, capsys, cli=True)
     assert sorted(lines) == [
         f"uavtrack: chunk-00000.parquet: truncated ({size // 2} of {size} bytes): running it again",
         "uavtrack: chunk-00001.parquet: 3 rows instead of 4: running it again",
