@@ -41,7 +41,8 @@ MAX_RUNS = 1_000_000
 Larger studies are several campaigns with different seeds."""
 
 MAX_CHUNKS = 10_000
-"""Most chunks (``ceil(runs / chunk_size)``) one campaign may have: the manifest lists each."""
+"""Most chunks (``ceil(runs / chunk_size)``) one campaign may have: the manifest lists each and
+is rewritten after each (about 12 ms at 10 000 entries)."""
 
 CHECK_RUNS = 1000
 """:meth:`Campaign.check` samples and validates the first this many runs in full."""

@@ -102,6 +102,7 @@ class Store:
         self.campaign = campaign
         self.manifest = manifest
         self.entries: dict[int, dict[str, Any]] = {e["index"]: e for e in manifest["chunks"]}
+        self._lines: dict[int, str] = {}  # each entry serialised once: a save costs O(chunks) joins
 
     # --- opening -----------------------------------------------------------------------
 
@@ -191,10 +192,10 @@ class Store:
                 builds.add(str(entry.get("build")) if entry else "")
                 continue
             failed += 1
-            self.entries.pop(index, None)
+            self._forget(index)
             log(f"{path.name}: {problem}: running it again")
         for index in [i for i in self.entries if i >= len(self.campaign.chunks)]:
-            self.entries.pop(index)
+            self._forget(index)
         if failed:
             self.save()
         other = sorted(b for b in builds if b != _short_build())
@@ -241,14 +242,22 @@ class Store:
 
     # --- writing -----------------------------------------------------------------------
 
+    def _forget(self, index: int) -> None:
+        self.entries.pop(index, None)
+        self._lines.pop(index, None)
+
     def save(self) -> None:
         """Write the manifest atomically."""
-        self.manifest["chunks"] = [self.entries[i] for i in sorted(self.entries)]
+        header = [f" {json.dumps(k)}: {json.dumps(v)}" for k, v in self.manifest.items() if k != "chunks"]
+        for i in self.entries:
+            if i not in self._lines:
+                self._lines[i] = "  " + json.dumps(self.entries[i])
+        chunks = ",\n".join(self._lines[i] for i in sorted(self.entries))
+        text = "{\n" + ",\n".join([*header, f' "chunks": [\n{chunks}\n ]']) + "\n}\n"
         path = self.directory / MANIFEST
         try:
             with atomic_open(path) as f:
-                json.dump(self.manifest, f, indent=1)
-                f.write("\n")
+                f.write(text)
         except OSError as exc:
             raise OutputPathError(f"{path}: cannot write the manifest: {exc.strerror or exc}") from None
 
@@ -257,6 +266,7 @@ class Store:
         path = chunk_path(self.directory, index)
         runs = self.campaign.chunks[index]
         sha, size = self._write_file(path, table)
+        self._forget(index)
         self.entries[index] = {
             "index": index,
             "file": f"chunks/{path.name}",
@@ -290,7 +300,7 @@ class Store:
             try:
                 tables.append(pd.read_parquet(path))
             except Exception as exc:  # any reader error: the file is damaged
-                self.entries.pop(index, None)
+                self._forget(index)
                 self.save()
                 raise CampaignError(
                     f"{path}: unreadable ({type(exc).__name__}); its entry is removed: run with --resume again"
