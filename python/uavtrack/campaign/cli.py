@@ -107,6 +107,9 @@ def run_cli(args: argparse.Namespace) -> int:
         if args.workers is not None and args.workers < 0:
             return _error(f"--workers must be >= 0, got {args.workers}", EXIT_USAGE)
         campaign = Campaign.from_toml(args.config)
+        from uavtrack.campaign.report import headline, write_report
+
+        written: list[Path] = []
         table = run_campaign(
             campaign,
             args.out,
@@ -115,10 +118,8 @@ def run_cli(args: argparse.Namespace) -> int:
             resume=args.resume,
             progress=not args.no_progress and sys.stderr.isatty(),
             log=_warn,
+            finish=lambda table: written.extend(write_report(table, args.out, campaign)),
         )
-        from uavtrack.campaign.report import headline, write_report
-
-        written = write_report(table, args.out, campaign)
     except KeyboardInterrupt as exc:
         return _interrupted(exc, args)
     except CampaignError as exc:

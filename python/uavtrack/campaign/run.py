@@ -234,6 +234,7 @@ def run_campaign(
     progress: bool = False,
     on_chunk: Callable[[int], None] | None = None,
     log: Log | None = None,
+    finish: Callable[[pd.DataFrame], Any] | None = None,
 ) -> pd.DataFrame:
     """Run ``campaign``; the table of every (run, controller), sorted by (run, controller).
 
@@ -255,6 +256,8 @@ def run_campaign(
         on_chunk: called with the chunk index after each chunk is written.
         log: called with each one-line message (a chunk run again and why, a stale lock taken
             over); None: the ``uavtrack.campaign`` logger.
+        finish: called with the final table while ``out`` is still locked (the command line
+            writes the report there).
 
     Raises:
         CampaignError: an invalid campaign, or ``out`` holds another one.
@@ -269,7 +272,10 @@ def run_campaign(
     total = len(campaign.chunks)
     if out is None:
         tables = _produce(campaign, range(total), threads, client, None, progress, on_chunk, None)
-        return _assemble(campaign, [tables[i] for i in range(total)])
+        table = _assemble(campaign, [tables[i] for i in range(total)])
+        if finish is not None:
+            finish(table)
+        return table
     out = Path(out)
     _make_directory(out)
     with acquire(out, log) as held:
@@ -281,4 +287,6 @@ def run_campaign(
             raise CampaignInterrupted(len(store.done), total, out) from None
         table = _assemble(campaign, store.read_chunks(range(total)))
         _write_tables(campaign, table, out)
+        if finish is not None:
+            finish(table)
     return table
