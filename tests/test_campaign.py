@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pd = pytest.importorskip("pandas")
-pytest.importorskip("pyarrow")
+pd = pytest.importorskip("pandas", reason="campaigns need pandas (the campaign extra)")
+pytest.importorskip("pyarrow", reason="campaigns need pyarrow (the campaign extra)")
 
 import uavtrack as ut  # noqa: E402
 from uavtrack import analysis  # noqa: E402
@@ -190,7 +190,9 @@ def test_the_table_does_not_depend_on_threads_or_chunks(tmp_path):
 @pytest.mark.filterwarnings("ignore::ResourceWarning")
 @pytest.mark.filterwarnings("ignore:Port .* is already in use:UserWarning")
 def test_a_dask_cluster_gives_the_same_table(tmp_path):
-    distributed = pytest.importorskip("distributed")
+    distributed = pytest.importorskip(
+        "distributed", reason="Dask campaigns need dask.distributed (the campaign extra)"
+    )
     local = run_campaign(TINY, tmp_path / "local", threads=1)
     cluster = distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=":0"

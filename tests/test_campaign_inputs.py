@@ -207,9 +207,9 @@ def test_a_missing_extra_is_one_line_naming_it(tmp_path, capsys, monkeypatch, mo
 def test_a_missing_dask_matters_only_with_a_scheduler(tmp_path, capsys, monkeypatch, no_runs):
     config = tmp_path / "c.toml"
     config.write_text(GOOD)
+    pytest.importorskip("pandas", reason="without pandas the pandas message comes first")
+    pytest.importorskip("pyarrow", reason="without pyarrow the pyarrow message comes first")
     monkeypatch.setitem(sys.modules, "distributed", None)
-    if "pandas" not in sys.modules:
-        pytest.importorskip("pandas", reason="without pandas the pandas message comes first")
     code = _cli([str(config), "--out", str(tmp_path / "out"), "--scheduler", "tcp://127.0.0.1:1"])
     assert code == EXIT_MISSING_EXTRA
     assert 'dask.distributed, which is not installed: pip install "uavtrack[campaign]"' in _one_line(

@@ -101,12 +101,12 @@ def run_cli(args: argparse.Namespace) -> int:
     """Handler of ``uavtrack campaign``: run, write the table and the report. Returns one of
     the exit codes of :mod:`uavtrack._io` (see the subcommand's ``--help``)."""
     try:
+        if args.workers is not None and args.workers < 0:
+            return _error(f"--workers must be >= 0, got {args.workers}", EXIT_USAGE)
+        campaign = Campaign.from_toml(args.config)  # needs no extra: a bad file is said first
         missing = _missing_extra(args)
         if missing is not None:
             return _error(missing, EXIT_MISSING_EXTRA)
-        if args.workers is not None and args.workers < 0:
-            return _error(f"--workers must be >= 0, got {args.workers}", EXIT_USAGE)
-        campaign = Campaign.from_toml(args.config)
         from uavtrack.campaign.report import headline, write_report
 
         written: list[Path] = []
