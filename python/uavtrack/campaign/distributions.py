@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from uavtrack.scenario import Scenario
+from uavtrack.scenario import FIELDS, Scenario
 
 DISTRIBUTIONS = ("uniform", "normal", "choice", "constant")
 """Names of the distributions (the keys of a TOML distribution table)."""
@@ -117,23 +117,25 @@ def constant(value: Any, relative: bool = False) -> Distribution:
 # --- the Scenario fields a distribution may sample ------------------------------------------
 
 
+_KIND_OF_SCHEMA_TYPE = {
+    "float": "float",
+    "vec3": "vector",
+    "bool": "bool",
+    "choice": "str",
+    "points": "points",
+    "seed": "int",
+    "count": "int",
+}
+
+
 def _field_kinds() -> dict[str, str]:
-    """Scenario field -> "float", "vector", "str", "bool", "points" or "int" (from its default)."""
-    kinds = {}
-    for f in dataclasses.fields(Scenario):
-        if f.name == "target_points":
-            kinds[f.name] = "points"
-        elif isinstance(f.default, tuple):
-            kinds[f.name] = "vector"
-        elif isinstance(f.default, bool):
-            kinds[f.name] = "bool"
-        elif isinstance(f.default, int):
-            kinds[f.name] = "int"
-        elif isinstance(f.default, float):
-            kinds[f.name] = "float"
-        else:
-            kinds[f.name] = "str"
-    return kinds
+    """Scenario field -> "float", "vector", "str", "bool", "points" or "int", from the core's
+    scenario schema (uavtrack.scenario.FIELDS); the Python-only fields (name, controller,
+    robust_loops, notes) are "str"."""
+    return {
+        f.name: _KIND_OF_SCHEMA_TYPE[FIELDS[f.name].type] if f.name in FIELDS else "str"
+        for f in dataclasses.fields(Scenario)
+    }
 
 
 FIELD_KINDS: dict[str, str] = _field_kinds()
