@@ -114,9 +114,8 @@ def test_unknown_scenario(capsys):
 
 def test_invalid_duration_is_a_clean_error(capsys):
     code, _, err = run_cli(capsys, "run", "hover", "--duration", "-5")
-    assert code != 0
-    assert "duration_s" in err
-    assert "Traceback" not in err
+    assert code == 2
+    assert err == "uavtrack: error: --duration must be finite and > 0, got -5\n"  # the flag, not duration_s
 
 
 def test_table2_json(capsys):

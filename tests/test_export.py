@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
+import errno
 import json
 
 import numpy as np
@@ -79,3 +81,79 @@ def test_to_dict_is_strict_json(noisy_run):
     assert set(ARRAY_FIELDS) <= set(back)
     np.testing.assert_array_equal(np.array(back["position"]), noisy_run.position)
     assert back["scenario"]["name"] == "track-line"
+
+
+def test_every_time_series_field_has_a_csv_layout():
+    # export knows the file layout, simulation the fields: the two lists must be one
+    assert tuple(CSV_COLUMNS) == ARRAY_FIELDS
+
+
+def _failing_after(real, calls: int):
+    """``real`` that raises "disk full" on its ``calls``-th call, after writing some bytes."""
+    count = {"n": 0}
+
+    def wrapper(*args, **kwargs):
+        count["n"] += 1
+        if count["n"] == calls:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(*args, **kwargs)
+
+    return wrapper
+
+
+def test_a_save_that_fails_midway_leaves_the_old_file_byte_identical(tmp_path, noisy_run, monkeypatch):
+    path = noisy_run.save(tmp_path / "keep.npz")
+    before = path.read_bytes()
+    other = ut.simulate(ut.presets.hover(duration_s=1.0))
+    # the disk fills up while the fifth array is being written
+    monkeypatch.setattr(np.lib.format, "write_array", _failing_after(np.lib.format.write_array, 5))
+    with pytest.raises(OSError, match="No space left"):
+        other.save(path)
+    monkeypatch.undo()
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["keep.npz"]  # the temporary file is gone
+    assert np.array_equal(ut.load(path).position, noisy_run.position)
+
+
+def test_an_unserialisable_value_leaves_the_old_file_byte_identical(tmp_path, noisy_run):
+    path = noisy_run.save(tmp_path / "keep.npz")
+    before = path.read_bytes()
+    bad = dataclasses.replace(noisy_run, events=[{"t": 0.0, "kind": object()}])
+    with pytest.raises(TypeError):
+        bad.save(path)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["keep.npz"]
+
+
+def test_a_csv_that_fails_midway_leaves_the_old_file_byte_identical(tmp_path, noisy_run, monkeypatch):
+    path = noisy_run.to_csv(tmp_path / "keep.csv")
+    before = path.read_bytes()
+    real = np.savetxt
+
+    def half_then_full(fname, table, **kwargs):
+        real(fname, table[:3], **kwargs)  # a few rows reach the disk, then it is full
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(np, "savetxt", half_then_full)
+    with pytest.raises(OSError, match="No space left"):
+        ut.simulate(ut.presets.hover(duration_s=1.0)).to_csv(path)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["keep.csv"]
+
+
+def test_a_save_through_a_symlink_replaces_the_target_not_the_link(tmp_path, noisy_run):
+    target = noisy_run.save(tmp_path / "real.npz")
+    link = tmp_path / "link.npz"
+    link.symlink_to(target)
+    ut.simulate(ut.presets.hover(duration_s=1.0)).save(link)
+    assert link.is_symlink()
+    assert len(ut.load(target).t) == 101
+
+
+def test_a_save_to_a_device_writes_in_place(noisy_run):
+    import os
+    import stat
+
+    noisy_run.save("/dev/null")
+    noisy_run.to_csv("/dev/null")
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)  # still the device, not a regular file

@@ -43,9 +43,8 @@ from uavtrack._core import (
     yaw_rotation,
 )
 from uavtrack.analysis import steady_state
-from uavtrack.export import load
 from uavtrack.scenario import IRREGULAR, RECTANGLE, Scenario
-from uavtrack.simulation import SimulationResult, simulate, simulate_batch
+from uavtrack.simulation import SimulationResult, load, simulate, simulate_batch
 
 Controller = _core.Controller
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -41,9 +42,22 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     For writers that take a file name (``numpy.savez``, ``Figure.savefig``, ``to_parquet``).
     The temporary name keeps the destination's suffix (some writers choose the format from
     it) and is unique per call, so concurrent writers never share it. On any exception the
-    temporary file is removed and ``path`` is left as it was.
+    temporary file is removed and ``path`` is left as it was. A symbolic link is followed (the
+    file it points to is replaced); an existing device or pipe is yielded as it is and written
+    in place, since renaming onto it would replace the device node.
     """
     final = Path(path)
+    try:
+        mode = os.stat(final).st_mode  # follows symbolic links
+    except (FileNotFoundError, NotADirectoryError):
+        mode = None
+    if mode is not None and not stat.S_ISREG(mode) and not stat.S_ISDIR(mode):
+        # A device or a pipe (/dev/null, /dev/stdout): written in place. A rename would
+        # replace the device node itself (as root, /dev/full would become a regular file).
+        yield final
+        return
+    if final.is_symlink():  # replace the file the link points to, not the link
+        final = Path(os.path.realpath(final))
     fd, tmp_name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=f".tmp{final.suffix}", dir=final.parent)
     os.close(fd)
     tmp = Path(tmp_name)
@@ -66,4 +80,11 @@ def atomic_open(path: str | os.PathLike[str], mode: str = "w", **kwargs: Any) ->
     with atomic_path(path) as tmp, open(tmp, mode, **kwargs) as f:
         yield f
         f.flush()
+        fsync_regular(f)
+
+
+def fsync_regular(f: IO[Any]) -> None:
+    """``os.fsync`` an open file, unless it is a device or a pipe (where fsync fails with
+    EINVAL and there is nothing to make durable)."""
+    if stat.S_ISREG(os.fstat(f.fileno()).st_mode):
         os.fsync(f.fileno())

@@ -19,6 +19,18 @@ from uavtrack.simulation import SimulationResult
 SETTLING_THRESHOLD_M = 0.05
 """Horizontal error below which a run counts as settled (the paper's 0.05 m)."""
 
+SETTLING_RIPPLE_MARGIN = 1.2
+"""When the steady-state ripple reaches the settling band, :func:`settling` widens the band to
+this multiple of the ripple (the error's envelope plus 20 %)."""
+
+NOISE_FIELDS = ("pixel_std_px", "flow_std_px_s", "gyro_std_rad_s", "attitude_std_rad", "altimeter_std_m")
+"""The sensor-noise standard deviations of a Scenario."""
+
+
+class RunNotOkError(RuntimeError):
+    """A run that a figure or a table needs did not end ``ok`` (exit code 1 on the command line)."""
+
+
 AXES = ("x", "y", "z")
 
 
@@ -91,6 +103,90 @@ def settling_time(result: SimulationResult, threshold_m: float = SETTLING_THRESH
     return float(result.t[last + 1])
 
 
+@dataclass(frozen=True)
+class Settling:
+    """When the horizontal error settled, and into which band.
+
+    Attributes:
+        time_s: first time after which |horizontal error| stays below ``band_m`` (s); None if
+            it is still outside at the end of the run.
+        band_m: the band used (m): ``threshold_m``, or ``SETTLING_RIPPLE_MARGIN x ripple_m``
+            when the ripple reaches the threshold (``relative``).
+        ripple_m: largest |horizontal error| in the steady-state window (m; NaN if the run
+            ends before the window starts).
+        threshold_m: the band asked for (m).
+        relative: whether the band was widened because the ripple reaches ``threshold_m``.
+    """
+
+    time_s: float | None
+    band_m: float
+    ripple_m: float
+    threshold_m: float
+    relative: bool
+
+    def describe(self) -> str:
+        """One plain sentence, as ``uavtrack run`` prints it."""
+        if not self.relative:
+            when = (
+                "never (still outside at the end of the run)"
+                if self.time_s is None
+                else f"{self.time_s:.2f} s"
+            )
+            return f"settling time (|horizontal error| < {self.band_m:g} m): {when}"
+        when = "never" if self.time_s is None else f"{self.time_s:.2f} s"
+        return (
+            f"settling time: {when}, into |horizontal error| < {self.band_m:.3f} m "
+            f"({SETTLING_RIPPLE_MARGIN:g} x the steady-state ripple of {self.ripple_m:.3f} m; "
+            f"the ripple exceeds {self.threshold_m:g} m, so the error never stays below that)"
+        )
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "time_s": self.time_s,
+            "band_m": self.band_m,
+            "ripple_m": self.ripple_m,
+            "threshold_m": self.threshold_m,
+            "relative": self.relative,
+        }
+
+
+def settling(
+    result: SimulationResult, threshold_m: float = SETTLING_THRESHOLD_M, start_s: float | None = None
+) -> Settling:
+    """Settling time that means something under a disturbance ripple.
+
+    The ripple is the largest |horizontal error| in the steady-state window (``t >= start_s``;
+    default: the second half of the run). While it stays below ``threshold_m``, this is
+    :func:`settling_time` with that band. When the ripple reaches it, no run ever settles
+    inside the band (the old answer "never"); the band becomes ``SETTLING_RIPPLE_MARGIN``
+    times the ripple, and the time says when the transient ended and only the ripple was left.
+    """
+    if not (np.isfinite(threshold_m) and threshold_m > 0):
+        raise ValueError(f"threshold_m must be finite and > 0, got {threshold_m}")
+    horizontal = np.linalg.norm(result.rel_position_true[:, :2], axis=1)
+    try:
+        window = horizontal[window_mask(result, start_s)]
+    except ValueError:  # the run ends before the window starts
+        window = np.empty(0)
+    window = window[np.isfinite(window)]
+    ripple = float(np.max(window)) if len(window) else float("nan")
+    relative = bool(np.isfinite(ripple) and ripple >= threshold_m)
+    band = SETTLING_RIPPLE_MARGIN * ripple if relative else threshold_m
+    return Settling(
+        time_s=settling_time(result, band),
+        band_m=band,
+        ripple_m=ripple,
+        threshold_m=threshold_m,
+        relative=relative,
+    )
+
+
+def noise_free(scenario: object) -> bool:
+    """Whether every sensor-noise standard deviation of ``scenario`` is zero (the hover
+    presets): its velocity estimate is then exact up to rounding."""
+    return all(getattr(scenario, name) == 0 for name in NOISE_FIELDS)
+
+
 def centroid_max_px(result: SimulationResult, start_s: float | None = None) -> float:
     """Largest distance of the virtual centroid from the image centre in the window, over the
     samples where the target is tracked (px; NaN if it never is)."""
@@ -132,6 +228,8 @@ def summary(result: SimulationResult, start_s: float | None = None) -> dict[str,
     start = default_window_start(result) if start_s is None else start_s
     out["steady_state_window_s"] = [start, result.duration]
     out["settling_time_s"] = settling_time(result)
+    out["settling"] = settling(result, start_s=start_s).to_dict()
+    out["noise_free"] = noise_free(scenario)
     out["centroid_max_px"] = centroid_max_px(result, start_s) if stats else None
     out["velocity_estimate_rms_mps"] = velocity_estimate_rms(result, start_s) if stats else None
     out["tracking_rms_m"] = tracking_rms(result, start_s) if stats else None

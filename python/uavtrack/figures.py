@@ -6,8 +6,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from uavtrack import presets
-from uavtrack.simulation import SimulationResult, simulate
+from uavtrack import presets, simulation
+from uavtrack.analysis import RunNotOkError
+from uavtrack.simulation import SimulationResult
 
 # Each entry: file stem -> (description, function of the run cache returning a Figure).
 Builder = Callable[[Callable[[str, str], SimulationResult]], Any]
@@ -41,11 +42,15 @@ def _figure_table() -> dict[str, tuple[str, Builder]]:
         "fig09_hover_centroid_pd": ("hover, PD: image centroid", lambda r: p.plot_centroid(r("hover", "pd"))),
         "fig10_imaging_rectangle": (
             "imaging effect, rectangle",
-            lambda r: p.plot_imaging(_imaging_runs(r, "rectangle"), labels),
+            lambda r: p.plot_imaging(
+                _imaging_runs(r, "rectangle"), labels, "imaging effect, rectangle (Fig. 10)"
+            ),
         ),
         "fig11_imaging_irregular": (
             "imaging effect, irregular target",
-            lambda r: p.plot_imaging(_imaging_runs(r, "irregular"), labels),
+            lambda r: p.plot_imaging(
+                _imaging_runs(r, "irregular"), labels, "imaging effect, irregular target (Fig. 11)"
+            ),
         ),
         "fig12_circle_3d": (
             "circle tracking, 3-D",
@@ -84,14 +89,23 @@ def _scenario(key: str, controller: str) -> Any:
     return presets.get(key, controller=controller)
 
 
-def generate(directory: str | Path, dpi: int = 100, progress: bool = True) -> list[Path]:
+def generate(directory: str | Path, dpi: int = 100, progress: bool | None = None) -> list[Path]:
     """Simulate every scenario both controllers need and write Figs. 5-17 as PNG files into
-    ``directory``. Returns the paths written."""
+    ``directory`` (created with its parents; each file written atomically). ``progress``: a
+    progress bar on stderr (None: only when stderr is a terminal). Returns the paths written;
+    raises :class:`~uavtrack.analysis.RunNotOkError` if a run does not end ``ok``."""
+    import sys
+
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from tqdm import tqdm
+
+    from uavtrack.plotting import save_figure
+
+    if progress is None:
+        progress = sys.stderr.isatty()
 
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
@@ -99,9 +113,9 @@ def generate(directory: str | Path, dpi: int = 100, progress: bool = True) -> li
 
     def run(key: str, controller: str) -> SimulationResult:
         if (key, controller) not in cache:
-            result = simulate(_scenario(key, controller))
+            result = simulation.simulate(_scenario(key, controller))
             if not result.ok:
-                raise RuntimeError(f"{key} ({controller}) failed: {result.message}")
+                raise RunNotOkError(f"{key} ({controller}) failed: {result.message}")
             cache[key, controller] = result
         return cache[key, controller]
 
@@ -110,7 +124,7 @@ def generate(directory: str | Path, dpi: int = 100, progress: bool = True) -> li
     for stem, (_, build) in tqdm(table.items(), desc="figures", unit="fig", disable=not progress):
         fig = build(run)
         path = out / f"{stem}.png"
-        fig.savefig(path, dpi=dpi)
+        save_figure(fig, path, dpi=dpi)
         plt.close(fig)
         written.append(path)
     return written

@@ -2,7 +2,13 @@
 
 Every function returns the matplotlib Figure; those that draw into a single axes accept
 ``ax=`` to draw into an existing one. Angles are shown in degrees, everything else in SI
-units or pixels, as labelled.
+units or pixels, as labelled. Files are written through :func:`save_figure` and
+:func:`animate_camera`, both atomic (``uavtrack._io``).
+
+Pixels: real-image coordinates ``(u, n)`` have their origin at the image's top-left corner,
+u along body X (forward), n along body Y (right), the principal point at (u0, n0) = (80, 60)
+for the paper's 160 x 120 camera. Virtual-image coordinates and the centroid are measured
+from the principal point (0 = image centre). The axis labels say which.
 """
 
 from __future__ import annotations
@@ -12,10 +18,17 @@ from typing import Any
 
 import numpy as np
 
+from uavtrack._io import atomic_path
 from uavtrack.analysis import position_errors
 from uavtrack.simulation import SimulationResult
 
 AXIS_LABELS = ("x", "y", "z")
+BODY_RATE_NAMES = ("p", "q", "r")
+"""Body rates about X_b, Y_b, Z_b (roll, pitch, yaw rate): the same names as the CSV columns."""
+REAL_U_LABEL, REAL_N_LABEL = "u (px, 0 = left edge)", "n (px, 0 = top edge)"
+VIRTUAL_U_LABEL, VIRTUAL_N_LABEL = "virtual u (px, 0 = image centre)", "virtual n (px, 0 = image centre)"
+FIGURE_NUMBERS_3D = {"circle": 12, "s": 14, "line": 16}
+"""The paper's 3-D trajectory figure of each tracking path."""
 
 
 def _pyplot() -> Any:
@@ -40,6 +53,17 @@ def _figure(nrows: int, ncols: int, **kwargs: Any) -> tuple[Any, np.ndarray]:
 def _title(result: SimulationResult) -> str:
     s = result.scenario
     return f"{s.name} ({s.controller.upper()})"
+
+
+def save_figure(fig: Any, path: Any, dpi: int = 100) -> Any:
+    """Write ``fig`` to ``path`` (format from the suffix) under a temporary name renamed into
+    place, so that a failed write leaves any previous file as it was. Returns ``path``."""
+    from pathlib import Path
+
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=path.suffix[1:].lower() or "png")
+    return path
 
 
 def plot_translation(result: SimulationResult) -> Any:
@@ -76,7 +100,7 @@ def plot_rotation(result: SimulationResult) -> Any:
             lw=1,
             label=f"{name} cmd",
         )
-        ax_w.plot(result.t, np.degrees(result.body_rates[:, i]), label=f"$\\omega_{name[0]}$")
+        ax_w.plot(result.t, np.degrees(result.body_rates[:, i]), label=f"{BODY_RATE_NAMES[i]} ({name} rate)")
     ax_a.set_ylabel("attitude (deg)")
     ax_w.set_ylabel("body rates (deg/s)")
     ax_w.set_xlabel("time (s)")
@@ -103,8 +127,8 @@ def plot_centroid(result: SimulationResult) -> Any:
     ax_img.plot(c[0, 0], c[0, 1], "o", label="start")
     ax_img.plot(c[-1, 0], c[-1, 1], "s", label="end")
     ax_img.plot(0, 0, "k+", ms=12, label="image centre")
-    ax_img.set_xlabel("virtual u (px)")
-    ax_img.set_ylabel("virtual n (px)")
+    ax_img.set_xlabel(VIRTUAL_U_LABEL)
+    ax_img.set_ylabel(VIRTUAL_N_LABEL)
     ax_img.set_aspect("equal", adjustable="datalim")
     ax_img.invert_yaxis()
     ax_img.legend(fontsize="small")
@@ -136,12 +160,17 @@ def plot_errors(results: Mapping[str, SimulationResult], title: str = "position 
 
 
 def plot_controller_comparison(gs_pd: SimulationResult, pd: SimulationResult) -> Any:
-    """Fig. 8: the PD baseline's position and attitude time histories beside GS-PD's."""
+    """Fig. 8: the PD baseline's position and attitude time histories beside GS-PD's.
+
+    The position error is UAV minus desired in NED, so its z component is
+    Δz = z - z_desired = -(h - z_d) = -e_h: positive when the UAV is too low, the opposite
+    sign of e_h in Figs. 13, 15 and 17 (:func:`plot_errors`); the legend and the title say so."""
     fig, axes = _figure(2, 2, figsize=(12, 6.5), sharex=True, sharey="row")
+    legend = {"x": "$\\Delta x$", "y": "$\\Delta y$", "z": "$\\Delta z = -e_h$ (NED, down)"}
     for col, (label, result) in enumerate((("GS-PD", gs_pd), ("PD", pd))):
         ax_p, ax_a = axes[0, col], axes[1, col]
         for i, name in enumerate(AXIS_LABELS):
-            ax_p.plot(result.t, result.rel_position_true[:, i], label=f"$\\Delta {name}$")
+            ax_p.plot(result.t, result.rel_position_true[:, i], label=legend[name])
         for i, name in enumerate(("roll", "pitch", "yaw")):
             ax_a.plot(result.t, np.degrees(result.attitude[:, i]), label=name)
         ax_p.set_title(f"{label}: position error")
@@ -152,25 +181,35 @@ def plot_controller_comparison(gs_pd: SimulationResult, pd: SimulationResult) ->
             ax.legend(fontsize="small", ncol=3)
     axes[0, 0].set_ylabel("UAV minus desired (m)")
     axes[1, 0].set_ylabel("attitude (deg)")
-    fig.suptitle(f"{gs_pd.scenario.name}: GS-PD and the PD baseline (Fig. 8)")
+    fig.suptitle(
+        f"{gs_pd.scenario.name}: GS-PD and the PD baseline (Fig. 8); "
+        "$\\Delta z$ is NED (down), $\\Delta z = -e_h$ of Figs. 13-17"
+    )
     return fig
 
 
-def plot_imaging(results: Sequence[SimulationResult], labels: Sequence[str] | None = None) -> Any:
+def plot_imaging(
+    results: Sequence[SimulationResult], labels: Sequence[str] | None = None, title: str | None = None
+) -> Any:
     """Fig. 10/11: the target's outline on the virtual image at the end of each run, with the
-    observation circle of radius r (eq. 10) around its centroid."""
+    observation circle of radius r (eq. 10) around its centroid. ``title`` (e.g. with the
+    figure number) goes above the panels; one legend below them serves all."""
     labels = list(labels) if labels is not None else [r.scenario.name for r in results]
-    fig, axes = _figure(1, len(results), figsize=(4 * len(results), 3.8))
+    fig, axes = _figure(1, len(results), figsize=(4 * len(results), 4.4))
     for ax, result, label in zip(axes[0], results, labels):
         s = result.scenario
         v = result.virtual_features_px[-1]
         closed = np.vstack([v, v[:1]])
-        ax.plot(closed[:, 0], closed[:, 1], "o-", label="target outline")
+        ax.plot(closed[:, 0], closed[:, 1], "o-", color="C0", label="target outline")
         centre = result.centroid_px[-1]
         theta = np.linspace(0, 2 * np.pi, 200)
         r = result.radius_px[-1]
         ax.plot(
-            centre[0] + r * np.cos(theta), centre[1] + r * np.sin(theta), "--", label=f"circle r = {r:.1f} px"
+            centre[0] + r * np.cos(theta),
+            centre[1] + r * np.sin(theta),
+            "--",
+            color="C1",
+            label="observation circle (radius r, eq. 10)",
         )
         ax.add_patch(
             _pyplot().Rectangle(
@@ -180,15 +219,23 @@ def plot_imaging(results: Sequence[SimulationResult], labels: Sequence[str] | No
         ax.set_xlim(-s.width_px / 2 - 5, s.width_px / 2 + 5)
         ax.set_ylim(s.height_px / 2 + 5, -s.height_px / 2 - 5)
         ax.set_aspect("equal")
-        ax.set_xlabel("virtual u (px)")
-        ax.set_ylabel("virtual n (px)")
-        ax.set_title(f"{label}\nh = {-result.position[-1, 2]:.3f} m")
-        ax.legend(fontsize="x-small", loc="lower right")
+        ax.set_xlabel(VIRTUAL_U_LABEL)
+        ax.set_ylabel(VIRTUAL_N_LABEL)
+        ax.set_title(f"{label}\nh = {-result.position[-1, 2]:.3f} m, r = {r:.1f} px")
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    image = _pyplot().Rectangle((0, 0), 1, 1, fill=False, color="gray")
+    try:  # matplotlib >= 3.7 places it outside the panels under constrained layout
+        fig.legend([*handles, image], [*names, "image border"], loc="outside lower center", ncol=3)
+    except ValueError:  # older matplotlib: inside the figure, at the bottom
+        fig.legend([*handles, image], [*names, "image border"], loc="lower center", ncol=3)
+    if title:
+        fig.suptitle(title)
     return fig
 
 
 def plot_trajectory_3d(result: SimulationResult, ax: Any = None) -> Any:
-    """Fig. 12/14/16: the UAV's and the target's paths in 3-D (height up)."""
+    """Fig. 12/14/16: the UAV's and the target's paths in 3-D (height up); the title carries
+    the paper's figure number of the target's path."""
     plt = _pyplot()
     if ax is None:
         fig = plt.figure(figsize=(7, 6), constrained_layout=True)
@@ -202,7 +249,8 @@ def plot_trajectory_3d(result: SimulationResult, ax: Any = None) -> Any:
     ax.set_xlabel("north (m)")
     ax.set_ylabel("east (m)")
     ax.set_zlabel("height (m)")
-    ax.set_title(f"{_title(result)}: 3-D trajectories")
+    number = FIGURE_NUMBERS_3D.get(result.scenario.target_path)
+    ax.set_title(f"{_title(result)}: 3-D trajectories" + (f" (Fig. {number})" if number else ""))
     ax.legend()
     return fig
 
@@ -213,7 +261,13 @@ def animate_camera(
     """Write an animation of the camera's view: the real image (left) and the virtual image
     (right) with the features, their centroid and the observation circle. GIF through Pillow
     (a matplotlib dependency); MP4 through the ffmpeg binary of ``imageio-ffmpeg`` (install
-    ``uavtrack[anim]``). ``speedup`` is simulated seconds per second of video."""
+    ``uavtrack[anim]``).
+
+    Playback: ``fps`` frames per second of video, each frame ``speedup / fps`` simulated
+    seconds apart, so the video plays at ``speedup`` times real time (the default: 2x, a 20 s
+    run in 10 s); the title of every frame says so. Pixels: the real panel has its origin at
+    the image's top-left corner, the virtual panel at the image centre (principal point); the
+    axis labels say which. Written atomically (``uavtrack._io``). Returns ``path``."""
     from pathlib import Path
 
     plt = _pyplot()
@@ -225,21 +279,33 @@ def animate_camera(
     suffix = Path(path).suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise ValueError(f"path must end in .gif or .mp4, got {path!r}")
+    if suffix == ".mp4":
+        try:
+            import imageio_ffmpeg
+        except ImportError:
+            raise ImportError(
+                "MP4 output needs imageio-ffmpeg: pip install 'uavtrack[anim]'", name="imageio_ffmpeg"
+            ) from None
     s = result.scenario
     step = max(1, round(speedup / (fps * (result.t[1] - result.t[0])))) if len(result.t) > 1 else 1
     frames = list(range(0, len(result.t), step))
 
     fig, (ax_real, ax_virt) = plt.subplots(1, 2, figsize=(9, 3.8))
-    for ax, title, (lo_u, lo_n) in (
-        (ax_real, "real image", (0.0, 0.0)),
-        (ax_virt, "virtual image (roll/pitch removed)", (-s.width_px / 2, -s.height_px / 2)),
+    for ax, title, (lo_u, lo_n), (u_label, n_label) in (
+        (ax_real, "real image", (0.0, 0.0), (REAL_U_LABEL, REAL_N_LABEL)),
+        (
+            ax_virt,
+            "virtual image (roll/pitch removed)",
+            (-s.u0_px, -s.n0_px),
+            (VIRTUAL_U_LABEL, VIRTUAL_N_LABEL),
+        ),
     ):
         ax.add_patch(plt.Rectangle((lo_u, lo_n), s.width_px, s.height_px, fill=False, color="gray"))
         ax.set_xlim(lo_u - 0.5 * s.width_px, lo_u + 1.5 * s.width_px)
         ax.set_ylim(lo_n + 1.5 * s.height_px, lo_n - 0.5 * s.height_px)
         ax.set_aspect("equal")
-        ax.set_xlabel("u (px)")
-        ax.set_ylabel("n (px)")
+        ax.set_xlabel(u_label)
+        ax.set_ylabel(n_label)
         ax.set_title(title)
     (real_pts,) = ax_real.plot([], [], "o-", color="C0")
     (virt_pts,) = ax_virt.plot([], [], "o-", color="C0", label="features")
@@ -259,7 +325,10 @@ def animate_camera(
         c, r = result.centroid_px[k], result.radius_px[k]
         centroid.set_data([c[0]], [c[1]])
         circle.set_data(c[0] + r * np.cos(theta), c[1] + r * np.sin(theta))
-        stamp.set_text(f"{_title(result)}   t = {result.t[k]:5.2f} s   h = {-result.position[k, 2]:.2f} m")
+        stamp.set_text(
+            f"{_title(result)}   t = {result.t[k]:5.2f} s   h = {-result.position[k, 2]:.2f} m   "
+            f"(plays at {speedup:g}x real time)"
+        )
         return real_pts, virt_pts, centroid, circle, stamp
 
     # Blitting: the static axes are rendered once; each frame redraws only the moving artists.
@@ -276,31 +345,31 @@ def animate_camera(
             fig.draw_artist(artist)
         images.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
     plt.close(fig)
-    if suffix == ".gif":
-        from PIL import Image
+    with atomic_path(path) as tmp:
+        if suffix == ".gif":
+            from PIL import Image
 
-        pil = [Image.fromarray(im).quantize(colors=64, method=Image.Quantize.MEDIANCUT) for im in images]
-        pil[0].save(path, save_all=True, append_images=pil[1:], duration=round(1000 / fps), loop=0)
-    else:
-        try:
-            import imageio_ffmpeg
-        except ImportError as exc:  # pragma: no cover - depends on the optional extra
-            raise RuntimeError("MP4 output needs imageio-ffmpeg: pip install 'uavtrack[anim]'") from exc
-        height, width = images[0].shape[:2]
-        writer = imageio_ffmpeg.write_frames(
-            path, (width, height), fps=fps, macro_block_size=1, pix_fmt_out="yuv420p", quality=7
-        )
-        writer.send(None)
-        for im in images:
-            writer.send(np.ascontiguousarray(im).tobytes())
-        writer.close()
+            pil = [Image.fromarray(im).quantize(colors=64, method=Image.Quantize.MEDIANCUT) for im in images]
+            pil[0].save(
+                tmp, format="GIF", save_all=True, append_images=pil[1:], duration=round(1000 / fps), loop=0
+            )
+        else:
+            height, width = images[0].shape[:2]
+            writer = imageio_ffmpeg.write_frames(
+                str(tmp), (width, height), fps=fps, macro_block_size=1, pix_fmt_out="yuv420p", quality=7
+            )
+            writer.send(None)
+            for im in images:
+                writer.send(np.ascontiguousarray(im).tobytes())
+            writer.close()
     return path
 
 
 def scenario_figures(result: SimulationResult, baseline: SimulationResult | None = None) -> dict[str, Any]:
     """The figures of one run, named for saving: {"translation", "rotation", "centroid",
-    "errors", and "trajectory_3d" for moving targets}. ``baseline`` (e.g. the PD run) is
-    drawn beside ``result`` in the error plot."""
+    "errors", and "trajectory_3d" for moving targets}. With a ``baseline`` (e.g. the PD run),
+    "errors" shows both runs and "comparison" (Fig. 8's layout) sets them side by side;
+    ``uavtrack run --plot`` also writes the baseline's own figures."""
     figures = {
         "translation": plot_translation(result),
         "rotation": plot_rotation(result),
@@ -310,6 +379,9 @@ def scenario_figures(result: SimulationResult, baseline: SimulationResult | None
     if baseline is not None:
         runs[baseline.scenario.controller.upper()] = baseline
     figures["errors"] = plot_errors(runs, title=f"{result.scenario.name}: position error")
+    if baseline is not None:
+        gs_pd, pd = (result, baseline) if result.scenario.controller == "gs-pd" else (baseline, result)
+        figures["comparison"] = plot_controller_comparison(gs_pd, pd)
     if result.scenario.target_path != "static":
         figures["trajectory_3d"] = plot_trajectory_3d(result)
     return figures

@@ -7,6 +7,7 @@ On the command line the presets are named as in :data:`PRESETS`.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any, Callable
 
 from uavtrack.scenario import (
@@ -140,6 +141,45 @@ PRESETS: dict[str, Callable[..., Scenario]] = {
     "escape": escape,
 }
 """Command-line names of the presets."""
+
+
+DESCRIPTIONS: dict[str, str] = {
+    "hover": "paper Scenario 1: hover above the static rectangle, disturbances and mass error, no noise",
+    "hover-irregular": "Scenario 1 with the irregular six-point target (Fig. 11)",
+    "hover-sigma08": "Scenario 1 with sigma = 0.8, exact model, no disturbance (Fig. 10)",
+    "hover-constant-height": "Scenario 1 holding the initial 4 m height, exact model, no disturbance (Fig. 10)",
+    "track-circle": "paper Scenario 2: the rectangle moves on a 2 m circle, paper sensor noise (Figs. 12-13)",
+    "track-s": "paper Scenario 2: the rectangle moves on an S path, paper sensor noise (Figs. 14-15)",
+    "track-line": "paper Scenario 2: 0.4 m/s along +x, turning to +y at 20 s, paper sensor noise (Figs. 16-17)",
+    "escape": "field of view on: the target dashes out of view at 5 s and is searched for and found again",
+}
+"""One line per preset, for ``uavtrack presets``."""
+
+
+def describe(name: str) -> str:
+    """The one-line description of the preset ``name`` (the first line of its docstring for
+    a preset without an entry in :data:`DESCRIPTIONS`)."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown scenario {name!r}; valid: {', '.join(PRESETS)}")
+    if name in DESCRIPTIONS:
+        return DESCRIPTIONS[name]
+    doc = (PRESETS[name].__doc__ or "").strip()
+    return doc.splitlines()[0] if doc else ""
+
+
+def changes_from_hover(name: str) -> dict[str, tuple[Any, Any]]:
+    """The Scenario fields in which the preset ``name`` differs from :func:`hover`, as
+    ``{field: (hover's value, the preset's value)}`` (``name`` and ``notes`` left out),
+    found by comparing the two scenarios field by field."""
+    base, preset = hover(), get(name)
+    out = {}
+    for f in dataclasses.fields(Scenario):
+        if f.name in ("name", "notes"):
+            continue
+        a, b = getattr(base, f.name), getattr(preset, f.name)
+        if a != b:
+            out[f.name] = (a, b)
+    return out
 
 
 def get(name: str, **overrides: Any) -> Scenario:

@@ -187,3 +187,19 @@ def simulate(scenario: Scenario) -> SimulationResult:
         raise TypeError(f"scenario must be a uavtrack.Scenario, got {type(scenario).__name__}")
     raw = _core.simulate(scenario.to_config())
     return SimulationResult._from_core(raw, scenario)
+
+
+def load(path: str | Path, *, max_bytes: int = export.MAX_LOAD_BYTES) -> SimulationResult:
+    """Read a result written by :meth:`SimulationResult.save`. The file is checked before
+    any array is read (:func:`uavtrack.export.read`): a malformed or hostile file raises
+    ValueError naming the file and what is wrong, and one whose arrays would need more than
+    ``max_bytes`` bytes is refused without allocating them."""
+    arrays, meta, scenario = export.read(path, ARRAY_FIELDS, max_bytes=max_bytes)
+    return SimulationResult(
+        **arrays,
+        desired_height=float(meta["desired_height"]),
+        status=meta["status"],
+        message=meta["message"],
+        events=[{"t": float(e["t"]), "kind": e["kind"]} for e in meta["events"]],
+        scenario=scenario,
+    )

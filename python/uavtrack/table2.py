@@ -5,9 +5,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from uavtrack import presets
-from uavtrack.analysis import steady_state
-from uavtrack.simulation import simulate
+from uavtrack import presets, simulation
+from uavtrack.analysis import RunNotOkError, steady_state
 
 # (initial position) -> controller -> axis -> (mean, amplitude, accuracy); SPEC section 7.
 PAPER_TABLE2: dict[tuple[float, float, float], dict[str, dict[str, tuple[float, float, float]]]] = {
@@ -60,9 +59,9 @@ def table2(duration_s: float = 60.0, start_s: float | None = None) -> list[dict[
                 scenario = presets.hover(
                     controller=controller, initial_position=initial, duration_s=duration_s, **settings
                 )
-                result = simulate(scenario)
+                result = simulation.simulate(scenario)
                 if not result.ok:
-                    raise RuntimeError(
+                    raise RunNotOkError(
                         f"Table 2 run {variant}/{initial}/{controller} failed: {result.message}"
                     )
                 stats = steady_state(result, start_s)
