@@ -8,9 +8,12 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
+import uavtrack as ut
 from uavtrack import presets
+from uavtrack.analysis import SETTLING_RIPPLE_MARGIN, settling
 from uavtrack.cli import main
 
 PAPER_Z_D = 213.0 * math.hypot(0.2, 0.25) / 40.0
@@ -193,3 +196,135 @@ def test_subprocess_module_entry_point():
     assert bad.returncode != 0
     assert "hover" in bad.stderr
     assert "Traceback" not in bad.stderr
+
+
+def test_set_changes_fields_with_python_semantics(capsys):
+    # With the true mass equal to the nominal 2.1 kg, PD's -0.52 m offset (a mass error of
+    # 0.145 kg: -(m - m_bar) g / (K_Pz m_bar)) disappears, leaving the disturbance's few cm.
+    code, out, _ = run_cli(
+        capsys, "run", "hover", "--controller", "pd", "--duration", "30", "--set", "mass_kg=2.1", "--json"
+    )
+    assert code == 0
+    assert abs(json.loads(out)["steady_state"]["z"]["mean"]) < 0.05
+    code, out, _ = run_cli(
+        capsys,
+        "run",
+        "hover",
+        "--duration",
+        "2",
+        "--set",
+        "initial_position=0.5,-0.25,-3",
+        "--set",
+        "enforce_fov=off",
+        "--set",
+        "notes=from the command line",
+        "--set",
+        "target_points=0.2,0.25,0;-0.2,0.25,0;-0.2,-0.25,0",
+        "--json",
+    )
+    assert code == 0
+    # three corners of the rectangle: z_d follows the target's own size (eq. 13)
+    assert json.loads(out)["desired_height_m"] != pytest.approx(PAPER_Z_D, abs=1e-3)
+
+
+def test_presets_lists_what_each_changes_from_hover(capsys):
+    code, out, _ = run_cli(capsys, "presets", "--json")
+    assert code == 0
+    listing = json.loads(out)
+    assert list(listing) == list(presets.PRESETS)
+    hover = presets.hover()
+    for name, entry in listing.items():
+        assert entry["description"]
+        assert "\n" not in entry["description"]
+        changes = {k: v[1] for k, v in entry["changes_from_hover"].items()}
+        # applying the listed changes to hover gives the preset back, field for field
+        assert presets.hover(**changes, name=name) == presets.get(name), name
+        for field, (before, _) in entry["changes_from_hover"].items():
+            assert hover.to_dict()[field] == before
+    assert listing["hover"]["changes_from_hover"] == {}
+    assert listing["hover-sigma08"]["changes_from_hover"]["sigma"] == [1.0, 0.8]
+    code, text, _ = run_cli(capsys, "presets")
+    assert code == 0
+    assert "sigma=0.8" in text
+    assert "enforce_fov=true" in text  # in the syntax --set takes
+
+
+def test_gains_strict_fails_when_a_condition_fails(capsys):
+    code, out, _ = run_cli(capsys, "gains", "--strict")
+    assert code == 1  # the paper's own gains violate seven of the eight conditions
+    assert "the theorems do not cover these gains" in out
+    code, _, _ = run_cli(capsys, "gains", "--strict", "--json")
+    assert code == 1
+
+
+def test_figures_help_has_text(capsys):
+    with pytest.raises(SystemExit):
+        main(["figures", "--help"])
+    out = capsys.readouterr().out
+    assert "Figs. 5-17" in out
+    assert "--no-progress" in out
+    assert "resolution" in out
+
+
+def test_figures_draw_no_progress_bar_when_stderr_is_not_a_terminal(tmp_path, capsys, monkeypatch):
+    from uavtrack import figures
+
+    table = figures._figure_table()
+    small = {k: table[k] for k in ("fig05_hover_translation", "fig09_hover_centroid_pd")}
+    monkeypatch.setattr(figures, "_figure_table", lambda: small)
+    for argv in (["figures", str(tmp_path / "a")], ["figures", "--no-progress", str(tmp_path / "b")]):
+        code, out, err = run_cli(capsys, *argv)
+        assert code == 0
+        assert err == ""  # capsys' stderr is not a terminal: no bar, no carriage returns
+        assert out.count("wrote ") == 2
+
+
+def test_settling_time_under_a_ripple(capsys):
+    code, out, _ = run_cli(capsys, "run", "hover")
+    assert code == 0
+    line = next(line for line in out.splitlines() if line.startswith("settling time"))
+    assert not line.startswith("settling time: never")
+    assert "the ripple exceeds 0.05 m, so the error never stays below that" in line
+    assert "sensor noise is off in this preset" in out
+
+    result = ut.simulate(presets.hover())
+    s = settling(result)
+    horizontal = np.hypot(result.rel_position_true[:, 0], result.rel_position_true[:, 1])
+    second_half = result.t >= 30.0
+    assert s.relative
+    assert s.ripple_m == pytest.approx(horizontal[second_half].max())
+    assert s.ripple_m > 0.05  # the disturbance ripple: no run settles inside 0.05 m
+    assert s.band_m == pytest.approx(SETTLING_RIPPLE_MARGIN * s.ripple_m)
+    after = result.t >= s.time_s
+    assert (horizontal[after] < s.band_m).all()
+    assert horizontal[np.flatnonzero(after)[0] - 1] >= s.band_m
+    assert 2.0 < s.time_s < 30.0  # the transient, not the end of the run
+
+
+def test_settling_time_without_a_ripple_uses_the_fixed_band(capsys):
+    # exact model, no disturbance: the error decays to nothing and the 0.05 m band applies
+    result = ut.simulate(presets.hover_sigma08(duration_s=30.0))
+    s = settling(result)
+    assert not s.relative
+    assert s.band_m == 0.05
+    horizontal = np.hypot(result.rel_position_true[:, 0], result.rel_position_true[:, 1])
+    assert (horizontal[result.t >= s.time_s] < 0.05).all()
+    code, out, _ = run_cli(capsys, "run", "track-circle", "--duration", "20")
+    assert code == 0
+    assert "sensor noise is off" not in out  # the tracking presets carry the paper's noise
+
+
+def test_run_plot_writes_both_controllers_figures(tmp_path, capsys):
+    out_dir = tmp_path / "out" / "deeper"
+    code, out, _ = run_cli(capsys, "run", "hover", "--duration", "4", "--plot", str(out_dir))
+    assert code == 0
+    names = sorted(p.name for p in out_dir.iterdir())
+    per_run = ("translation", "rotation", "centroid")
+    expected = sorted(
+        [f"hover_{c}_{k}.png" for c in ("gs-pd", "pd") for k in per_run]
+        + ["hover_errors.png", "hover_comparison.png"]
+    )
+    assert names == expected
+    for name in names:
+        assert (out_dir / name).read_bytes().startswith(b"\x89PNG")
+        assert f"wrote {out_dir / name}" in out

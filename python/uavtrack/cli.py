@@ -370,11 +370,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     # Everything that can be checked is checked before the simulation.
     if args.animate is not None:
+        check_output_file(args.animate, "--animate")
         if Path(args.animate).suffix.lower() not in (".gif", ".mp4"):
             raise ValueError(f"--animate {args.animate}: the file must end in .gif or .mp4")
         if Path(args.animate).suffix.lower() == ".mp4":
             _require_module("imageio_ffmpeg", f"--animate {args.animate}: MP4 output")
-        check_output_file(args.animate, "--animate")
     for flag, path in (("--csv", args.csv), ("--save", args.save)):
         if path is not None:
             check_output_file(path, flag)
@@ -590,12 +590,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RunNotOkError as exc:
         _error(exc)
         return EXIT_RUN_NOT_OK
-    except ModuleNotFoundError as exc:
-        if exc.name not in EXTRAS:
+    except ImportError as exc:  # an optional extra that is not installed
+        if exc.name in EXTRAS:
+            extra = EXTRAS[exc.name]
+            _error(
+                f"{args.command} needs {exc.name}, which is not installed: pip install 'uavtrack[{extra}]'"
+            )
+        elif "pip install 'uavtrack[" in str(exc):  # the module's own message names the extra
+            _error(exc)
+        else:
             raise
-        _error(
-            f"{args.command} needs {exc.name}, which is not installed: pip install 'uavtrack[{EXTRAS[exc.name]}]'"
-        )
         return EXIT_MISSING_EXTRA
     except (ValueError, TypeError) as exc:
         _error(exc)
