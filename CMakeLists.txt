@@ -27,7 +27,8 @@ option(UAVTRACK_BUILD_PYTHON "Build the pybind11 extension module (_core)" OFF)
 option(UAVTRACK_BUILD_BENCHMARKS "Build the C++ benchmarks in bench/ (Google Benchmark, from the system)" OFF)
 option(UAVTRACK_BUILD_FLOAT "Also build uavtrack_f32, the core in single precision" ${UAVTRACK_BUILD_BENCHMARKS})
 option(UAVTRACK_LTO "Link-time optimisation of the library (where the compiler supports it)" ON)
-option(UAVTRACK_BUILD_TESTS "Build the C++ unit tests (GoogleTest, from the system)" ${_uavtrack_top_level})
+option(UAVTRACK_BUILD_TESTS "Build the C++ tests (GoogleTest from the system; without it the unit tests are off, with a message)"
+       ${_uavtrack_top_level})
 option(UAVTRACK_BUILD_EXAMPLES "Build the C++ examples and run them (and the install test) with ctest"
        ${_uavtrack_developer})
 # The Python wheel ships only the extension module: no headers, static library or CMake package.

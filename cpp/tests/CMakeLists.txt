@@ -1,23 +1,33 @@
 # C++ unit tests (GoogleTest from the system: Debian's libgtest-dev; never downloaded).
-find_package(GTest REQUIRED)
-include(GoogleTest)
+# Optional: without GoogleTest the library still configures and builds, and configure says
+# that the unit tests are off and why. The tests below that need no GoogleTest still run.
+find_package(GTest)
 
 set(_uavtrack_test_warnings "")
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   set(_uavtrack_test_warnings -Wall -Wextra -Wpedantic)
 endif()
 
-add_executable(uavtrack_tests
-  test_frames.cpp
-  test_camera.cpp
-  test_virtual_camera.cpp
-  test_metrology.cpp
-  test_velocity_estimator.cpp
-  test_simulation.cpp
-)
-target_link_libraries(uavtrack_tests PRIVATE uavtrack::uavtrack GTest::gtest_main)
-target_compile_options(uavtrack_tests PRIVATE ${_uavtrack_test_warnings})
-gtest_discover_tests(uavtrack_tests DISCOVERY_MODE PRE_TEST)
+if(GTest_FOUND)
+  include(GoogleTest)
+  add_executable(uavtrack_tests
+    test_frames.cpp
+    test_camera.cpp
+    test_virtual_camera.cpp
+    test_metrology.cpp
+    test_velocity_estimator.cpp
+    test_simulation.cpp
+  )
+  target_link_libraries(uavtrack_tests PRIVATE uavtrack::uavtrack GTest::gtest_main)
+  target_compile_options(uavtrack_tests PRIVATE ${_uavtrack_test_warnings})
+  gtest_discover_tests(uavtrack_tests DISCOVERY_MODE PRE_TEST)
+else()
+  message(WARNING
+    "uavtrack: GoogleTest not found: the C++ unit tests (uavtrack_tests) are OFF. "
+    "Install it (Debian/Ubuntu: apt-get install libgtest-dev) or point CMAKE_PREFIX_PATH at a "
+    "GoogleTest install; -DUAVTRACK_BUILD_TESTS=OFF silences this. The library, the examples "
+    "and the allocation test build as usual.")
+endif()
 
 # Replaces the global operator new/delete to count allocations: it must be its own binary.
 add_executable(uavtrack_no_allocation_test test_no_allocation.cpp)
