@@ -169,6 +169,8 @@ def test_ctrl_c_is_one_line_and_exit_130(tmp_path, capsys, monkeypatch):
             "--duration and --set duration_s both given",
         ),
         (["figures", "out", "--dpi", "0"], "--dpi must be > 0, got 0"),
+        (["table2", "--duration", "-1"], "--duration must be finite and > 0, got -1"),
+        (["gains", "nope"], "unknown scenario 'nope'"),
     ],
 )
 def test_usage_errors_are_exit_2_and_name_what_was_typed(capsys, no_simulation, argv, message):

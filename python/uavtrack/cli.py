@@ -526,6 +526,8 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 def _cmd_table2(args: argparse.Namespace) -> int:
     from uavtrack.table2 import format_table, table2
 
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise ValueError(f"--duration must be finite and > 0, got {args.duration:g}")
     rows = table2(duration_s=args.duration)
     if args.json:
         print(json.dumps(_jsonable({"rows": rows})))
