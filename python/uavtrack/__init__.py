@@ -45,9 +45,8 @@ from uavtrack._core import (
     yaw_rotation,
 )
 from uavtrack.analysis import steady_state
-from uavtrack.export import load
 from uavtrack.scenario import FIELDS, IRREGULAR, RECTANGLE, Scenario
-from uavtrack.simulation import OUTPUTS, SimulationResult, Simulator, simulate, simulate_batch
+from uavtrack.simulation import OUTPUTS, SimulationResult, Simulator, load, simulate, simulate_batch
 
 Controller = _core.Controller
 
