@@ -42,8 +42,12 @@ std::uint64_t as_uint64(const py::handle& v, const std::string& key, unsigned lo
   const unsigned long long x = PyLong_AsUnsignedLongLong(v.ptr());
   if (PyErr_Occurred() || x > max) {
     PyErr_Clear();
-    throw py::value_error(key + " must be an integer in [0, " + std::to_string(max) + "], got " +
-                          std::string(py::repr(v)));
+    // "2**64 - 1" reads better than 18446744073709551615.
+    std::string upper = std::to_string(max);
+    for (int bits = 1; bits <= 64; ++bits) {
+      if (max == (bits == 64 ? ~0ULL : (1ULL << bits) - 1)) upper = "2**" + std::to_string(bits) + " - 1";
+    }
+    throw py::value_error(key + " must be an integer in [0, " + upper + "], got " + std::string(py::repr(v)));
   }
   return static_cast<std::uint64_t>(x);
 }

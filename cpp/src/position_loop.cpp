@@ -23,19 +23,22 @@ Check PositionLoopParams::validate() const noexcept {
   return c.result;
 }
 
-Status position_loop(const PositionLoopParams& params, const Vec3& delta_xi_I,
-                     const Vec3& delta_v_I, PositionCommand& out) noexcept {
-  if (!delta_xi_I.allFinite() || !delta_v_I.allFinite()) return Status::kNonFinite;
+Vec3 position_force(const PositionLoopParams& params, const Vec3& delta_xi_I, const Vec3& delta_v_I,
+                    Vec3& s) noexcept {
   const Scalar m = params.nominal_mass_kg;
-  const Vec3 s = params.k_P * delta_xi_I + params.k_D * delta_v_I;
+  s = params.k_P * delta_xi_I + params.k_D * delta_v_I;
   Vec3 F = Vec3(0, 0, -m * kGravity) - m * params.K_P.cwiseProduct(delta_xi_I) -
            m * params.K_D.cwiseProduct(delta_v_I);
   if (params.robust) {
     F -= params.K_eps_N.cwiseProduct(switching_function(params.switching, params.epsilon, s));
   }
-  // Limits, then eq. (43).
-  Vec3 u = -F;
-  bool limited = false;
+  return F;
+}
+
+Vec3 limited_thrust_vector(const PositionLoopParams& params, const Vec3& force_I_N, Scalar& u1,
+                           bool& limited) noexcept {
+  Vec3 u = -force_I_N;
+  limited = false;
   if (u.z() < params.min_vertical_N) {
     u.z() = params.min_vertical_N;
     limited = true;
@@ -46,12 +49,20 @@ Status position_loop(const PositionLoopParams& params, const Vec3& delta_xi_I,
     u.head<2>() *= max_horizontal / horizontal;
     limited = true;
   }
-  Scalar u1 = u.norm();
+  u1 = u.norm();
   if (u1 > params.max_thrust_N) {
     u *= params.max_thrust_N / u1;
     u1 = params.max_thrust_N;
     limited = true;
   }
+  return u;
+}
+
+Status command_from_force(const PositionLoopParams& params, const Vec3& F, const Vec3& s,
+                          PositionCommand& out) noexcept {
+  bool limited = false;
+  Scalar u1 = 0;
+  const Vec3 u = limited_thrust_vector(params, F, u1, limited);
   const Scalar psi = params.yaw_setpoint_rad;
   const Scalar c = std::cos(psi), sn = std::sin(psi);
   const Scalar sin_phi = std::clamp((u.x() * sn - u.y() * c) / u1, Scalar(-1), Scalar(1));
@@ -65,7 +76,16 @@ Status position_loop(const PositionLoopParams& params, const Vec3& delta_xi_I,
   out.s = s;
   out.inside_boundary = inside_boundary_layer(params.switching, params.epsilon, s);
   out.limited = limited;
+  out.view_scale = 1;
   return Status::kOk;
+}
+
+Status position_loop(const PositionLoopParams& params, const Vec3& delta_xi_I,
+                     const Vec3& delta_v_I, PositionCommand& out) noexcept {
+  if (!delta_xi_I.allFinite() || !delta_v_I.allFinite()) return Status::kNonFinite;
+  Vec3 s;
+  const Vec3 F = position_force(params, delta_xi_I, delta_v_I, s);
+  return command_from_force(params, F, s, out);  // limits, then eq. (43)
 }
 
 }  // namespace uavtrack

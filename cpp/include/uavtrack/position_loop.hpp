@@ -46,7 +46,22 @@ struct PositionCommand {
   Vec3 s = Vec3::Zero();                ///< s of eq. (23)
   bool inside_boundary = false;         ///< |s| < eps
   bool limited = false;                 ///< a thrust or tilt limit was active
+  Scalar view_scale = 1;                ///< factor on the horizontal force kept the target in view (1: none; visibility.hpp)
 };
+
+/// The force F of eq. (20) (NED, N) and s of eq. (23) for an error state (no limits).
+Vec3 position_force(const PositionLoopParams& params, const Vec3& delta_xi_I, const Vec3& delta_v_I,
+                    Vec3& s) noexcept;
+
+/// u = -F after the limits (u_z >= min_vertical_N, tilt, thrust), with u1 = |u| (N); `limited`
+/// says whether one acted.
+Vec3 limited_thrust_vector(const PositionLoopParams& params, const Vec3& force_I_N, Scalar& u1,
+                           bool& limited) noexcept;
+
+/// The limits and the extraction (43) for a force F (N, NED) with its s; kNonFinite on overflow
+/// (out untouched).
+Status command_from_force(const PositionLoopParams& params, const Vec3& force_I_N, const Vec3& s,
+                          PositionCommand& out) noexcept;
 
 /// One evaluation of the position loop (20)-(23), (43) for the error state delta_xi_I (m) and
 /// delta_v_I (m/s), both NED, UAV minus desired. Parameters are assumed valid
