@@ -17,6 +17,8 @@ set(UAVTRACK_SOURCES
   src/simulation.cpp
   src/batch.cpp
   src/supervisor.cpp
+  src/setpoint.cpp
+  src/timestamps.cpp
 )
 
 find_package(Threads REQUIRED)

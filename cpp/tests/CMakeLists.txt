@@ -14,6 +14,8 @@ add_executable(uavtrack_tests
   test_metrology.cpp
   test_velocity_estimator.cpp
   test_simulation.cpp
+  test_setpoint.cpp
+  test_timestamps.cpp
 )
 target_link_libraries(uavtrack_tests PRIVATE uavtrack::uavtrack GTest::gtest_main)
 target_compile_options(uavtrack_tests PRIVATE ${_uavtrack_test_warnings})

@@ -1,0 +1,138 @@
+#include "uavtrack/timestamps.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "uavtrack/setpoint.hpp"
+
+namespace uavtrack {
+
+const char* timing_status_name(TimingStatus status) noexcept {
+  switch (status) {
+    case TimingStatus::kOk: return "ok";
+    case TimingStatus::kInterpolated: return "interpolated";
+    case TimingStatus::kNearest: return "nearest";
+    case TimingStatus::kNoSamples: return "no_samples";
+    case TimingStatus::kTooNew: return "too_new";
+    case TimingStatus::kTooOld: return "too_old";
+    case TimingStatus::kGap: return "gap";
+    case TimingStatus::kOutOfOrder: return "out_of_order";
+    case TimingStatus::kInvalidArgument: return "invalid_argument";
+  }
+  return "unknown";
+}
+
+Check TimingParams::validate() const noexcept {
+  detail::Checker c;
+  c.require(std::isfinite(max_gap_s) && max_gap_s > 0, "max_gap_s", "finite and > 0", max_gap_s)
+      .require(std::isfinite(max_offset_s) && max_offset_s >= 0, "max_offset_s", "finite and >= 0", max_offset_s)
+      .require(std::isfinite(max_latency_s) && max_latency_s > 0, "max_latency_s", "finite and > 0",
+               max_latency_s);
+  return c.result;
+}
+
+ImuSample interpolate_imu(const ImuSample& a, const ImuSample& b, double t_s) noexcept {
+  const double span = b.t_s - a.t_s;
+  const double s = span > 0 ? (t_s - a.t_s) / span : 0.0;
+  const Vec4 qa = quaternion_from_euler(a.rpy), qb = quaternion_from_euler(b.rpy);
+  const Eigen::Quaternion<Scalar> q0(qa(0), qa(1), qa(2), qa(3)), q1(qb(0), qb(1), qb(2), qb(3));
+  const Eigen::Quaternion<Scalar> q = q0.slerp(static_cast<Scalar>(s), q1);  // shortest arc
+  ImuSample out;
+  out.t_s = t_s;
+  out.rpy = euler_from_quaternion(Vec4(q.w(), q.x(), q.y(), q.z()));
+  out.omega_B = a.omega_B + static_cast<Scalar>(s) * (b.omega_B - a.omega_B);
+  return out;
+}
+
+TimingStatus ImuBuffer::push(const ImuSample& sample) noexcept {
+  if (!std::isfinite(sample.t_s) || !sample.rpy.allFinite() || !sample.omega_B.allFinite()) {
+    return TimingStatus::kInvalidArgument;
+  }
+  if (size_ > 0 && !(sample.t_s > at(size_ - 1).t_s)) return TimingStatus::kOutOfOrder;
+  if (size_ < kImuBufferCapacity) {
+    ring_[static_cast<std::size_t>((start_ + size_) % kImuBufferCapacity)] = sample;
+    ++size_;
+  } else {
+    ring_[static_cast<std::size_t>(start_)] = sample;
+    start_ = (start_ + 1) % kImuBufferCapacity;
+  }
+  return TimingStatus::kOk;
+}
+
+void ImuBuffer::clear() noexcept {
+  start_ = 0;
+  size_ = 0;
+  has_paired_ = false;
+}
+
+FramePairing ImuBuffer::pair(double exposure_s, double arrival_s) noexcept {
+  FramePairing out;
+  out.latency_s = std::numeric_limits<double>::quiet_NaN();
+  const bool has_arrival = !std::isnan(arrival_s);
+  if (!std::isfinite(exposure_s) || (has_arrival && !std::isfinite(arrival_s))) {
+    out.status = TimingStatus::kInvalidArgument;
+    return out;
+  }
+  if (has_arrival) {
+    out.latency_s = arrival_s - exposure_s;
+    if (out.latency_s < 0) {
+      out.status = TimingStatus::kInvalidArgument;
+      return out;
+    }
+    if (out.latency_s > params_.max_latency_s) {
+      out.status = TimingStatus::kTooOld;
+      return out;
+    }
+  }
+  if (has_paired_ && !(exposure_s > last_exposure_s_)) {
+    out.status = TimingStatus::kOutOfOrder;
+    return out;
+  }
+  if (size_ == 0) {
+    out.status = TimingStatus::kNoSamples;
+    return out;
+  }
+  const ImuSample& oldest = at(0);
+  const ImuSample& newest = at(size_ - 1);
+  auto use = [&](const ImuSample& s, TimingStatus status) {
+    out.sample = s;
+    out.offset_s = s.t_s - exposure_s;
+    out.status = status;
+    has_paired_ = true;
+    last_exposure_s_ = exposure_s;
+    return out;
+  };
+  if (exposure_s > newest.t_s) {
+    if (exposure_s - newest.t_s <= params_.max_offset_s) return use(newest, TimingStatus::kNearest);
+    out.status = TimingStatus::kTooNew;
+    return out;
+  }
+  if (exposure_s < oldest.t_s) {
+    if (oldest.t_s - exposure_s <= params_.max_offset_s) return use(oldest, TimingStatus::kNearest);
+    out.status = TimingStatus::kTooOld;
+    return out;
+  }
+  // oldest.t <= exposure <= newest.t: the last sample at or before the exposure (newest first:
+  // frames are usually recent).
+  int i = size_ - 1;
+  while (i > 0 && at(i).t_s > exposure_s) --i;
+  const ImuSample& a = at(i);
+  if (a.t_s == exposure_s || i == size_ - 1) {
+    FramePairing p = use(a, TimingStatus::kInterpolated);
+    p.sample.t_s = exposure_s;
+    p.offset_s = 0;
+    return p;
+  }
+  const ImuSample& b = at(i + 1);
+  if (b.t_s - a.t_s <= params_.max_gap_s) {
+    out = use(interpolate_imu(a, b, exposure_s), TimingStatus::kInterpolated);
+    out.offset_s = 0;
+    return out;
+  }
+  const ImuSample& nearest = (exposure_s - a.t_s <= b.t_s - exposure_s) ? a : b;
+  if (std::abs(nearest.t_s - exposure_s) <= params_.max_offset_s) return use(nearest, TimingStatus::kNearest);
+  out.status = TimingStatus::kGap;
+  return out;
+}
+
+}  // namespace uavtrack
