@@ -7,6 +7,7 @@ pybind11_add_module(_core
   bind_camera.cpp
   bind_metrology.cpp
   bind_simulation.cpp
+  bind_flight.cpp
 )
 target_link_libraries(_core PRIVATE uavtrack::uavtrack)
 target_compile_definitions(_core PRIVATE UAVTRACK_VERSION="${PROJECT_VERSION}")

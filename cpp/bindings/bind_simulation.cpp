@@ -4,6 +4,7 @@
 // (see python/uavtrack/scenario.py). kFields maps each key onto the C++ parameter structs;
 // errors name the Python key.
 #include "common.hpp"
+#include "scenario_config.hpp"
 
 #include <pybind11/stl.h>
 
@@ -229,6 +230,8 @@ const std::vector<Field>& fields() {
 #undef UAVTRACK_VEC3
 #undef UAVTRACK_BOOL
 
+}  // namespace
+
 /// SimulationParams from a flat config dict; unknown keys and invalid values raise.
 SimulationParams params_from(const py::dict& config) {
   SimulationParams p;
@@ -260,6 +263,8 @@ SimulationParams params_from(const py::dict& config) {
   }
   return p;
 }
+
+namespace {
 
 /// A NumPy array that owns (moves in) a std::vector.
 template <typename T>

@@ -162,5 +162,6 @@ void bind_frames(py::module_& m);
 void bind_camera(py::module_& m);
 void bind_metrology(py::module_& m);
 void bind_simulation(py::module_& m);
+void bind_flight(py::module_& m);
 
 }  // namespace uavtrack::bindings

@@ -10,4 +10,5 @@ PYBIND11_MODULE(_core, m) {
   uavtrack::bindings::bind_camera(m);
   uavtrack::bindings::bind_metrology(m);
   uavtrack::bindings::bind_simulation(m);
+  uavtrack::bindings::bind_flight(m);
 }

@@ -65,7 +65,7 @@ void ImuBuffer::clear() noexcept {
   has_paired_ = false;
 }
 
-FramePairing ImuBuffer::pair(double exposure_s, double arrival_s) noexcept {
+FramePairing ImuBuffer::peek(double exposure_s, double arrival_s) const noexcept {
   FramePairing out;
   out.latency_s = std::numeric_limits<double>::quiet_NaN();
   const bool has_arrival = !std::isnan(arrival_s);
@@ -98,8 +98,6 @@ FramePairing ImuBuffer::pair(double exposure_s, double arrival_s) noexcept {
     out.sample = s;
     out.offset_s = s.t_s - exposure_s;
     out.status = status;
-    has_paired_ = true;
-    last_exposure_s_ = exposure_s;
     return out;
   };
   if (exposure_s > newest.t_s) {
@@ -132,6 +130,19 @@ FramePairing ImuBuffer::pair(double exposure_s, double arrival_s) noexcept {
   const ImuSample& nearest = (exposure_s - a.t_s <= b.t_s - exposure_s) ? a : b;
   if (std::abs(nearest.t_s - exposure_s) <= params_.max_offset_s) return use(nearest, TimingStatus::kNearest);
   out.status = TimingStatus::kGap;
+  return out;
+}
+
+}  // namespace uavtrack
+
+namespace uavtrack {
+
+FramePairing ImuBuffer::pair(double exposure_s, double arrival_s) noexcept {
+  const FramePairing out = peek(exposure_s, arrival_s);
+  if (out.ok()) {
+    has_paired_ = true;
+    last_exposure_s_ = exposure_s;
+  }
   return out;
 }
 

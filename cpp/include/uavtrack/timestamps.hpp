@@ -49,7 +49,7 @@ const char* timing_status_name(TimingStatus status) noexcept;
 /// Tolerances of the pairing.
 struct TimingParams {
   double max_gap_s = 0.05;     ///< interpolate only between samples at most this far apart (s), > 0
-  double max_offset_s = 0.01;  ///< use a lone sample at most this far from the exposure (s), >= 0
+  double max_offset_s = 0.005;  ///< use a lone sample at most this far from the exposure (s), >= 0 (keep it below the IMU period)
   double max_latency_s = 0.5;  ///< refuse frames arriving later than this after their exposure (s), > 0
 
   [[nodiscard]] Check validate() const noexcept;
@@ -88,6 +88,10 @@ class ImuBuffer {
   /// frame's arrival time, or NaN when unknown. A successful pairing makes exposure_s the
   /// time later frames must follow.
   FramePairing pair(double exposure_s, double arrival_s) noexcept;
+
+  /// What pair() would return, without remembering the frame (to decide whether to wait for
+  /// a newer IMU sample first).
+  [[nodiscard]] FramePairing peek(double exposure_s, double arrival_s) const noexcept;
 
   void clear() noexcept;
   [[nodiscard]] int size() const noexcept { return size_; }
