@@ -171,12 +171,23 @@ class VehicleDouble {
     has_command_ = true;
   }
 
-  /// The double's own stand-in for the autopilot's hold (offboard left or never entered): level,
-  /// yaw held, thrust m g / (cos roll cos pitch) with the true mass, from the current state.
-  void hold_level(double yaw) {
-    const Scalar c = std::cos(x_.rpy.x()) * std::cos(x_.rpy.y());
-    command_.attitude_rad = Vec3(0, 0, require_finite(yaw, "yaw"));
-    command_.thrust_N = p_.vehicle.mass_kg * kGravity / std::max(c, Scalar(0.5));
+  /// The double's own stand-in for the autopilot's hold (offboard left or never entered): the
+  /// true mass accelerates at a = -velocity / damping_s (no position hold), at this yaw; the
+  /// thrust and attitude follow from u = m (g e3 - a) by eq. (43), tilt within 0.35 rad.
+  void hold(double yaw, double damping_s) {
+    const Scalar psi = require_finite(yaw, "yaw");
+    const Scalar tau = require_positive(damping_s, "damping_s");
+    Vec3 u = p_.vehicle.mass_kg * (Vec3(0, 0, kGravity) + x_.velocity_I / tau);
+    u.z() = std::max(u.z(), Scalar(0.5) * p_.vehicle.mass_kg * kGravity);
+    const Scalar horizontal = std::hypot(u.x(), u.y()), limit = u.z() * std::tan(Scalar(0.35));
+    if (horizontal > limit) {
+      u.x() *= limit / horizontal;
+      u.y() *= limit / horizontal;
+    }
+    const Scalar u1 = u.norm();
+    command_.thrust_N = u1;
+    command_.attitude_rad = Vec3(std::asin((u.x() * std::sin(psi) - u.y() * std::cos(psi)) / u1),
+                                 std::atan2(u.x() * std::cos(psi) + u.y() * std::sin(psi), u.z()), psi);
     has_command_ = true;
   }
 
@@ -184,7 +195,7 @@ class VehicleDouble {
   /// the plant stopped: "ground_contact", "singular_attitude", "diverged").
   std::string advance(long steps) {
     if (steps < 0) throw py::value_error("steps must be >= 0, got " + std::to_string(steps));
-    if (!has_command_) throw py::value_error("advance() before the first command (set_command or hold_level)");
+    if (!has_command_) throw py::value_error("advance() before the first command (set_command or hold)");
     if (status_ != Status::kOk) return status_name(status_);
     py::gil_scoped_release release;
     for (long i = 0; i < steps && status_ == Status::kOk; ++i) step(true);
@@ -530,8 +541,8 @@ void bind_flight(py::module_& m) {
       .def(py::init<const py::dict&, double>(), py::arg("config"), py::arg("hover_throttle") = 0.5)
       .def("set_command", &VehicleDouble::set_command, py::arg("q_wxyz"), py::arg("thrust"),
            "Hold this attitude quaternion and normalised thrust (mapped back with the same hover throttle).")
-      .def("hold_level", &VehicleDouble::hold_level, py::arg("yaw"),
-           "The double's own hold: level at this yaw, thrust for the true weight.")
+      .def("hold", &VehicleDouble::hold, py::arg("yaw"), py::arg("damping_s") = 1.0,
+           "The double's own hold: damp the velocity (time constant damping_s) at this yaw, true mass.")
       .def("advance", &VehicleDouble::advance, py::arg("steps"),
            "Run this many plant steps with the command held (GIL released); returns the status name.")
       .def("finish", &VehicleDouble::finish, "Record the final instant (no integration step).")

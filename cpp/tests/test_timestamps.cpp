@@ -131,6 +131,17 @@ TEST(Timestamps, TheRingKeepsTheNewestSamples) {
   EXPECT_EQ(buf.pair(0.3, kNaN).status, TimingStatus::kNoSamples);  // clear() also forgets the last frame
 }
 
+TEST(Timestamps, PeekDoesNotRememberTheFrame) {
+  const Motion m{Vec3::Zero(), Vec3(0, 0, 1), Vec3::Zero()};
+  ImuBuffer buf;
+  for (int k = 0; k < 3; ++k) ASSERT_EQ(buf.push(m.sample(0.01 * k)), TimingStatus::kOk);
+  EXPECT_EQ(buf.peek(0.015, kNaN).status, TimingStatus::kInterpolated);
+  EXPECT_EQ(buf.peek(0.015, kNaN).status, TimingStatus::kInterpolated);  // still not paired
+  EXPECT_EQ(buf.pair(0.015, kNaN).status, TimingStatus::kInterpolated);
+  EXPECT_EQ(buf.peek(0.015, kNaN).status, TimingStatus::kOutOfOrder);  // now it is
+  EXPECT_EQ(buf.peek(0.0151, kNaN).status, TimingStatus::kInterpolated);
+}
+
 TEST(Timestamps, ParamsValidateNamesTheField) {
   TimingParams p;
   EXPECT_TRUE(p.validate().ok());

@@ -77,6 +77,21 @@ def check_gains(config: dict, bounds: dict | None = None, *, warn: bool = True) 
 gains_from_convergence_rate = _core.gains_from_convergence_rate
 lyapunov_value = _core.lyapunov_value
 
+# The flight-stack interface (docs/flight.md): set-point adapters, timestamps, supervised step.
+from uavtrack import flight  # noqa: E402
+from uavtrack.flight import (  # noqa: E402
+    FramePairing,
+    ImuBuffer,
+    LandingTarget,
+    SupervisedController,
+    SupervisedStep,
+    attitude_setpoint,
+    euler_from_quaternion,
+    landing_target,
+    quaternion_from_euler,
+    thrust_from_normalized,
+)
+
 __all__ = [
     "GRAVITY",
     "IRREGULAR",
@@ -122,4 +137,17 @@ __all__ = [
     "virtual_feature_velocities",
     "wrap_angle",
     "yaw_rotation",
+]
+__all__ += [  # the flight-stack interface
+    "FramePairing",
+    "ImuBuffer",
+    "LandingTarget",
+    "SupervisedController",
+    "SupervisedStep",
+    "attitude_setpoint",
+    "euler_from_quaternion",
+    "flight",
+    "landing_target",
+    "quaternion_from_euler",
+    "thrust_from_normalized",
 ]

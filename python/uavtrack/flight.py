@@ -124,7 +124,9 @@ def decode_mode(autopilot: int, base_mode: int, custom_mode: int) -> VehicleMode
         return VehicleMode(f"BASE_MODE_{base_mode}", armed, False)
     if autopilot == MAV_AUTOPILOT_PX4:
         main = (custom_mode >> 16) & 0xFF
-        return VehicleMode(PX4_MAIN_MODES.get(main, f"PX4_MAIN_{main}"), armed, armed and main == PX4_OFFBOARD)
+        return VehicleMode(
+            PX4_MAIN_MODES.get(main, f"PX4_MAIN_{main}"), armed, armed and main == PX4_OFFBOARD
+        )
     if autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA:
         name = ARDUCOPTER_MODES.get(custom_mode, f"MODE_{custom_mode}")
         return VehicleMode(name, armed, armed and custom_mode in ARDUCOPTER_ATTITUDE_MODES)

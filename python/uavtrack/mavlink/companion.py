@@ -171,6 +171,8 @@ class CompanionReport:
     modes: list[str] = field(default_factory=list)
     estimates: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     wall_duration_s: float = 0.0
+    started_monotonic: float = 0.0
+    """time.monotonic() at the start: wall times above are relative to it"""
 
     @property
     def ok(self) -> bool:
@@ -243,9 +245,7 @@ def _frame_poller(source: Any) -> Callable[[float], Any]:
             return next(it, _END)
 
         return poll_iter
-    raise TypeError(
-        f"frames must have poll(timeout), be callable or iterable, got {type(source).__name__}"
-    )
+    raise TypeError(f"frames must have poll(timeout), be callable or iterable, got {type(source).__name__}")
 
 
 class Companion:
@@ -279,8 +279,10 @@ class Companion:
         self._ranges = flight.RangeBuffer(max_offset_s=config.range_max_age_s)
         self._positions = _Vectors(config.range_max_age_s)
         self._clock = flight.ClockOffset()
-        self.conn = connection if connection is not None else connect(
-            config.connect, config.source_system, config.source_component
+        self.conn = (
+            connection
+            if connection is not None
+            else connect(config.connect, config.source_system, config.source_component)
         )
         self.report = CompanionReport()
         self._start = time.monotonic()
@@ -343,9 +345,7 @@ class Companion:
         self.report.messages_received[kind] += 1
         if kind == "ATTITUDE":
             t = msg.time_boot_ms / 1000.0
-            self._imu.push(
-                t, (msg.roll, msg.pitch, msg.yaw), (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
-            )
+            self._imu.push(t, (msg.roll, msg.pitch, msg.yaw), (msg.rollspeed, msg.pitchspeed, msg.yawspeed))
             self._clock.update(t, time.monotonic())
             self._vehicle_t = t
         elif kind == "DISTANCE_SENSOR":
@@ -367,7 +367,11 @@ class Companion:
         now = time.monotonic()
         if now - self._last_heartbeat_sent >= self.config.heartbeat_period_s:
             self.conn.mav.heartbeat_send(
-                mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE
+                mavlink.MAV_TYPE_ONBOARD_CONTROLLER,
+                mavlink.MAV_AUTOPILOT_INVALID,
+                0,
+                0,
+                mavlink.MAV_STATE_ACTIVE,
             )
             self._last_heartbeat_sent = now
 
@@ -388,6 +392,7 @@ class Companion:
         poll = _frame_poller(frames)
         cfg = self.config
         self._start = time.monotonic()
+        self.report.started_monotonic = self._start
         try:
             if not self._wait_heartbeat():
                 self._stop("no_heartbeat", f"no HEARTBEAT from a vehicle within {cfg.connect_timeout_s:g} s")
@@ -398,12 +403,16 @@ class Companion:
                 if now - self._start >= cfg.duration_s:
                     self._stop("duration_reached", f"{cfg.duration_s:g} s")
                     break
-                if cfg.max_messages is not None and sum(self.report.messages_received.values()) >= cfg.max_messages:
+                if (
+                    cfg.max_messages is not None
+                    and sum(self.report.messages_received.values()) >= cfg.max_messages
+                ):
                     self._stop("message_limit", f"{cfg.max_messages} messages")
                     break
                 if now - self._last_vehicle_wall > cfg.vehicle_timeout_s:
                     self._event(
-                        "vehicle_timeout", f"no message from the vehicle for {now - self._last_vehicle_wall:.3f} s"
+                        "vehicle_timeout",
+                        f"no message from the vehicle for {now - self._last_vehicle_wall:.3f} s",
                     )
                     self._stop("vehicle_timeout")
                     break
@@ -442,7 +451,9 @@ class Companion:
             and self._last_exposure is not None
             and self._last_exposure - self._first_command_t > self.config.engage_timeout_s
         ):
-            self._event("not_engaged", f"no OFFBOARD / GUIDED_NOGPS within {self.config.engage_timeout_s:g} s")
+            self._event(
+                "not_engaged", f"no OFFBOARD / GUIDED_NOGPS within {self.config.engage_timeout_s:g} s"
+            )
             self._stop("not_engaged")
             return False
         return True
@@ -564,7 +575,7 @@ class Companion:
         size = 2.0 * math.atan(step.radius_px / self.scenario.focal_px)
         x, y, z = (float(v) for v in lt.position)
         self.conn.mav.landing_target_send(
-            int(round(exposure * 1e6)),
+            round(exposure * 1e6),
             0,
             lt.frame,
             lt.angle_x,
@@ -588,4 +599,4 @@ def _should_wait(pairing: Any) -> bool:
 
 
 def _ms(t_s: float) -> int:
-    return int(round(t_s * 1000.0)) & 0xFFFFFFFF
+    return round(t_s * 1000.0) & 0xFFFFFFFF

@@ -139,7 +139,9 @@ def run_loopback(
         scenario = scenario.replace(duration_s=float(duration_s))
     options = dict(companion or {})
     options.setdefault("duration_s", wall_timeout_s)
-    config = CompanionConfig(connect="udpin:127.0.0.1:0", output=output, hover_throttle=hover_throttle, **options)
+    config = CompanionConfig(
+        connect="udpin:127.0.0.1:0", output=output, hover_throttle=hover_throttle, **options
+    )
     conn = connect(config.connect, config.source_system, config.source_component)
     port = local_port(conn)
     frames = QueueFrames()
@@ -217,7 +219,11 @@ def _result(scenario: Scenario, double: VehicleDoubleLink, report: CompanionRepo
         for e in report.events
         if e.kind in ("target_lost", "target_reacquired", "target_acquired")
     ]
-    status = raw["status"] if raw["status"] != "ok" else ("ok" if report.stop_reason == "frames_ended" else report.stop_reason)
+    status = (
+        raw["status"]
+        if raw["status"] != "ok"
+        else ("ok" if report.stop_reason == "frames_ended" else report.stop_reason)
+    )
     return SimulationResult(
         **fields,
         events=events,
@@ -226,4 +232,3 @@ def _result(scenario: Scenario, double: VehicleDoubleLink, report: CompanionRepo
         message=status if status != "ok" else "ok",
         scenario=scenario,
     )
-

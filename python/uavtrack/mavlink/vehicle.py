@@ -8,7 +8,8 @@ DISTANCE_SENSOR (downward, slant range in cm) and LOCAL_POSITION_NED at the came
 time_boot_ms on the simulated clock; it tracks the quaternion of each SET_ATTITUDE_TARGET with
 uavtrack's attitude loop and maps the normalised thrust back with the same hover throttle; when
 the set-points stop for ``offboard_loss_s`` of simulated time it leaves offboard (PX4's
-COM_OF_LOSS_T) and holds level on its own. It is not PX4: no estimator, no mixer limits, no
+COM_OF_LOSS_T) and holds on its own (it damps its velocity: a stand-in for the autopilot's
+position mode, without a position estimate). It is not PX4: no estimator, no mixer limits, no
 rate controller, no parameter protocol.
 
 The run is lockstep and deterministic: for each camera frame the double sends its telemetry,
@@ -21,6 +22,7 @@ rangefinder's centimetres).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import queue
 import threading
@@ -38,20 +40,25 @@ from uavtrack.scenario import Scenario
 AUTOPILOTS = ("px4", "ardupilot")
 
 
+def camera_of(scenario: Scenario) -> _core.Camera:
+    """The scenario's camera intrinsics and field-of-view switch as a uavtrack.Camera."""
+    return _core.Camera(
+        focal_px=scenario.focal_px,
+        width_px=scenario.width_px,
+        height_px=scenario.height_px,
+        u0_px=scenario.u0_px,
+        n0_px=scenario.n0_px,
+        enforce_fov=scenario.enforce_fov,
+    )
+
+
 class LoopbackCamera:
     """The loopback's camera: projects the target through the double's true state with the
     compiled core's pinhole model (uavtrack.observe), optionally with the scenario's pixel and
     optic-flow noise (seeded). Features outside the view (field of view enforced) are NaN."""
 
     def __init__(self, scenario: Scenario, *, noise: bool = False, seed: int = 0) -> None:
-        self.camera = _core.Camera(
-            focal_px=scenario.focal_px,
-            width_px=scenario.width_px,
-            height_px=scenario.height_px,
-            u0_px=scenario.u0_px,
-            n0_px=scenario.n0_px,
-            enforce_fov=scenario.enforce_fov,
-        )
+        self.camera = camera_of(scenario)
         self.pixel_std = scenario.pixel_std_px if noise else 0.0
         self.flow_std = scenario.flow_std_px_s if noise else 0.0
         self._rng = np.random.default_rng(seed)
@@ -86,10 +93,8 @@ class QueueFrames:
                 self._queue.put_nowait(frame)
                 return
             except queue.Full:
-                try:
+                with contextlib.suppress(queue.Empty):
                     self._queue.get_nowait()
-                except queue.Empty:
-                    pass
 
     def poll(self, timeout: float) -> flight.Frame | None:
         if self._ended:
@@ -254,7 +259,7 @@ class VehicleDoubleLink:
         # A downward rangefinder measures along the body z axis: h / (cos roll cos pitch).
         slant = -pos[2] / max(math.cos(rpy[0]) * math.cos(rpy[1]), 1e-3)
         lo, hi = self.range_limits_m
-        cm = int(round(min(max(slant, 0.0), 655.0) * 100.0))
+        cm = round(min(max(slant, 0.0), 655.0) * 100.0)
         self._send(
             "DISTANCE_SENSOR",
             self.conn.mav.distance_sensor_send,
@@ -267,7 +272,13 @@ class VehicleDoubleLink:
             flight.MAV_SENSOR_ROTATION_PITCH_270,
             0,
         )
-        self._send("LOCAL_POSITION_NED", self.conn.mav.local_position_ned_send, t_ms, *map(float, pos), *map(float, vel))
+        self._send(
+            "LOCAL_POSITION_NED",
+            self.conn.mav.local_position_ned_send,
+            t_ms,
+            *map(float, pos),
+            *map(float, vel),
+        )
 
     def _set_mode(self, t: float, offboard: bool, why: str) -> None:
         if offboard == self._offboard:
@@ -346,10 +357,7 @@ class VehicleDoubleLink:
                     self.report.command_latency_s.append(time.monotonic() - published)
                     self.report.commands_t_s.append(t)
                 self._autopilot(t)
-                if j == n_frames:
-                    status = d.finish()
-                else:
-                    status = d.advance(self._cam_div)
+                status = d.finish() if j == n_frames else d.advance(self._cam_div)
                 if status != "ok":
                     self.report.plant_status = status
                     break
@@ -387,5 +395,4 @@ class VehicleDoubleLink:
         ):
             self._set_mode(t, True, f"set-points streamed for {self.engage_after_s:g} s")
         if not self._offboard or self._last_command_t is None:
-            d = self.double
-            d.hold_level(self._hold_yaw)
+            self.double.hold(self._hold_yaw)
