@@ -117,6 +117,25 @@ def test_mode_names_agree_with_pymavlink():
             assert mavutil.interpret_px4_mode(1 | 128, flight.px4_custom_mode(main)) == name
 
 
+def test_frame_sources_poll_objects_callables_and_iterables():
+    from uavtrack.mavlink.companion import _END, _frame_poller
+
+    frames = [flight.Frame(0.01 * k, np.zeros((4, 2)), np.zeros((4, 2))) for k in range(3)]
+    poll = _frame_poller(iter(frames))
+    assert [poll(0.0) for _ in range(4)] == [*frames, _END]
+    pending = list(frames)
+    poll = _frame_poller(lambda: pending.pop(0) if pending else None)
+    assert poll(0.0) is frames[0] and [poll(0.0), poll(0.0), poll(0.0)] == [frames[1], frames[2], None]
+
+    class Source:
+        def poll(self, timeout):
+            raise StopIteration
+
+    assert _frame_poller(Source())(0.01) is _END
+    with pytest.raises(TypeError, match="frames must have poll"):
+        _frame_poller(42)
+
+
 def test_without_pymavlink_the_import_error_names_the_extra(monkeypatch):
     for name in [
         m for m in sys.modules if m == "pymavlink" or m.startswith(("pymavlink.", "uavtrack.mavlink."))

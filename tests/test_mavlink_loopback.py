@@ -153,6 +153,38 @@ def test_the_companion_streams_before_offboard_and_gives_up_without_it():
     assert max(never.companion.command_exposure_s) <= 1.0 + 0.011
 
 
+def test_images_go_through_the_front_end():
+    # A stand-in for a rendered camera and a feature tracker: the "image" carries the ideal
+    # features, the front end reads them back. The flight is the ideal camera's.
+    from types import SimpleNamespace
+
+    from uavtrack.flight import ImageFrame
+    from uavtrack.mavlink.vehicle import LoopbackCamera
+
+    class ImageCamera:
+        def __init__(self):
+            self.ideal = LoopbackCamera(HOVER)
+
+        def frame(self, double, t, hidden=False):
+            f = self.ideal.frame(double, t, hidden)
+            return ImageFrame(f.exposure_time_s, (f.features_px, f.flow_px), f.arrival_time_s)
+
+    class FrontEnd:
+        calls = 0
+
+        def process(self, image, t):
+            FrontEnd.calls += 1
+            return SimpleNamespace(features_px=image[0], flow_px=image[1])
+
+    short = HOVER.replace(duration_s=1.0)
+    lb = run_loopback(short, camera=ImageCamera(), front_end=FrontEnd())
+    ideal = run_loopback(short)
+    assert lb.status == "ok" and FrontEnd.calls == 101
+    np.testing.assert_array_equal(lb.result.position, ideal.result.position)
+    with pytest.raises(TypeError, match="camera must be"):
+        run_loopback(short, camera=42)
+
+
 def test_cli_loopback_json(capsys):
     parser = argparse.ArgumentParser()
     cli.add_cli_parser(parser.add_subparsers(dest="command"))

@@ -528,6 +528,9 @@ class Companion:
             self._stop("vision_lost")
             return False
         if cfg.output == "attitude":
+            self._drain()  # a HEARTBEAT with a new mode may have come while this frame was computed
+            if not self._mode_ok():
+                return False
             self._send_attitude(step, exposure)
         elif not self._send_landing_target(step, exposure, pairing.rpy):
             return True

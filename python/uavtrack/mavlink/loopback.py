@@ -46,8 +46,13 @@ class LoopbackResult:
     status: str
 
     def wire_rates(self) -> dict[str, dict[str, dict[str, float]]]:
-        """Messages per simulated second and per wall second, as each side received them."""
-        sim, wall = max(self.vehicle.sim_time_s, 1e-9), max(self.vehicle.wall_time_s, 1e-9)
+        """Messages per simulated second and per wall second, as each side received them, over
+        the time the companion was running (its first to its last frame, plus one period)."""
+        period = 1.0 / self.result.scenario.camera_rate_hz
+        exposures = self.companion.exposure_s
+        sim = (exposures[-1] - exposures[0] + period) if exposures else self.vehicle.sim_time_s
+        sim = max(sim, 1e-9)
+        wall = max(self.companion.wall_duration_s, 1e-9)
 
         def table(counts: Any) -> dict[str, dict[str, float]]:
             return {
@@ -113,7 +118,7 @@ def _stats_ms(values: list[float]) -> dict[str, float] | None:
 def run_loopback(
     scenario: Scenario,
     *,
-    camera: str = "ideal",
+    camera: Any = "ideal",
     output: str = "attitude",
     autopilot: str = "px4",
     duration_s: float | None = None,
@@ -122,19 +127,28 @@ def run_loopback(
     wall_timeout_s: float = 120.0,
     companion: dict[str, Any] | None = None,
     vehicle: dict[str, Any] | None = None,
+    front_end: Any = None,
 ) -> LoopbackResult:
     """Fly ``scenario`` through the companion and the vehicle double over UDP on 127.0.0.1.
 
-    ``camera``: "ideal" (exact features) or "noisy" (the scenario's pixel and flow noise, seeded
-    by ``seed``). ``output``: "attitude" (SET_ATTITUDE_TARGET; the double flies it) or "px4" /
+    ``camera``: "ideal" (exact features), "noisy" (the scenario's pixel and flow noise, seeded
+    by ``seed``), or any object with ``frame(double, t, hidden)`` returning a
+    :class:`uavtrack.flight.Frame` or :class:`uavtrack.flight.ImageFrame` (a rendered camera;
+    images then go through ``front_end``, an object with ``process(image, t)``). ``output``: "attitude" (SET_ATTITUDE_TARGET; the double flies it) or "px4" /
     "ardupilot" (LANDING_TARGET; the double holds level and records the reports against the
     truth). ``companion`` / ``vehicle``: extra CompanionConfig fields / VehicleDoubleLink
     keyword arguments (fault injections: kill_stream_at_s, mode_change_at_s, hide_target_at_s).
     """
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario must be a uavtrack.Scenario, got {type(scenario).__name__}")
-    if camera not in CAMERAS:
-        raise ValueError(f"camera must be one of {', '.join(map(repr, CAMERAS))}, got {camera!r}")
+    if isinstance(camera, str):
+        if camera not in CAMERAS:
+            raise ValueError(f"camera must be one of {', '.join(map(repr, CAMERAS))}, got {camera!r}")
+        camera = LoopbackCamera(scenario, noise=camera == "noisy", seed=seed)
+    elif not callable(getattr(camera, "frame", None)):
+        raise TypeError(
+            f"camera must be 'ideal', 'noisy' or have frame(double, t, hidden), got {type(camera).__name__}"
+        )
     if duration_s is not None:
         scenario = scenario.replace(duration_s=float(duration_s))
     options = dict(companion or {})
@@ -149,7 +163,7 @@ def run_loopback(
         scenario,
         f"udpout:127.0.0.1:{port}",
         frames,
-        LoopbackCamera(scenario, noise=camera == "noisy", seed=seed),
+        camera,
         autopilot=autopilot,
         expect="attitude" if output == "attitude" else "landing_target",
         hover_throttle=hover_throttle,
@@ -160,7 +174,7 @@ def run_loopback(
     thread = threading.Thread(target=double.run, name="uavtrack-vehicle-double", daemon=True)
     thread.start()
     try:
-        report = pilot.run(frames)
+        report = pilot.run(frames, front_end=front_end)
     finally:
         double.companion_done.set()
         thread.join(timeout=wall_timeout_s)
