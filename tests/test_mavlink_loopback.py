@@ -50,6 +50,20 @@ def test_loopback_hover_reaches_the_in_process_steady_state(hover_runs):
     assert lb.companion.frames == 2001 and not lb.companion.frames_dropped
 
 
+def test_before_the_first_sighting_the_companion_flies_the_search_as_in_process():
+    # From here the target is not wholly in view at first: the supervisor levels and climbs.
+    scenario = HOVER.replace(initial_position=(0.3, 0.2, -2.5), duration_s=3.0)
+    lb, ref = run_loopback(scenario), ut.simulate(scenario)
+    assert lb.status == "ok" and "searching" in lb.companion.event_kinds()
+    acquired = next(e for e in lb.companion.events if e.kind == "target_acquired")
+    assert (
+        acquired.t_vehicle == pytest.approx(ref.events[0]["t"]) and ref.events[0]["kind"] == "target_acquired"
+    )
+    assert np.max(np.abs(lb.result.position - ref.position)) < 0.02
+    quiet = run_loopback(scenario.replace(duration_s=0.5), companion={"search_before_acquisition": False})
+    assert quiet.companion.frames_dropped["target_not_seen_yet"] == 51 and not quiet.companion.command_wall_s
+
+
 def test_loopback_reports_rates_and_latency(hover_runs):
     lb, _ = hover_runs
     s = lb.summary()

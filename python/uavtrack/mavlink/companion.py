@@ -10,9 +10,11 @@ with the attitude of its exposure time, runs the supervised controller and sends
 - ``output="px4"`` / ``"ardupilot"``: LANDING_TARGET in the frame that autopilot reads.
 
 It never sends a command computed from stale data. It stops commanding, logs the event and
-returns when the vehicle's messages stop for ``vehicle_timeout_s``, when the target stays lost
-beyond the supervisor's hold time (the supervisor enters search), or when the vehicle leaves the
-mode that flies attitude set-points after having entered it. A frame whose exposure the IMU
+returns when the vehicle's messages stop for ``vehicle_timeout_s``, when the target, once
+tracked, stays lost beyond the supervisor's hold time (the supervisor enters search), or when
+the vehicle leaves the mode that flies attitude set-points after having entered it. Before the
+first sighting it flies the supervisor's search (level and climb on the altimeter) for at most
+``acquire_timeout_s``, unless ``search_before_acquisition`` is off. A frame whose exposure the IMU
 samples do not cover is dropped (its status is logged), never paired with an older attitude.
 Every run is bounded by ``duration_s`` (wall clock) and optionally by frame and message counts.
 """
@@ -58,6 +60,9 @@ class CompanionConfig:
             within this time (s of frame time); "attitude" output only.
         acquire_timeout_s: the target must be seen within this time of the first frame (s of
             frame time).
+        search_before_acquisition: until the target is first seen, fly the supervisor's search
+            (level, keep yaw, climb at the search rate on the altimeter), as the in-process
+            simulation does; False: send nothing until the first sighting.
         frame_clock: "vehicle" (exposure times on the vehicle clock, time_boot_ms) or "local"
             (time.monotonic() of this process, mapped with the ATTITUDE arrival times).
         max_gap_s, max_offset_s, max_latency_s: the frame/IMU pairing (uavtrack.ImuBuffer): a
@@ -79,6 +84,7 @@ class CompanionConfig:
     imu_wait_s: float = 0.02
     engage_timeout_s: float = 5.0
     acquire_timeout_s: float = 10.0
+    search_before_acquisition: bool = True
     frame_clock: str = "vehicle"
     max_gap_s: float = 0.05
     max_offset_s: float = 0.005
@@ -517,9 +523,11 @@ class Companion:
                 self._event("target_not_acquired", f"not seen within {cfg.acquire_timeout_s:g} s")
                 self._stop("target_not_acquired")
                 return False
-            self._drop("target_not_seen_yet")
-            return True
-        if step.mode == "search":
+            if not cfg.search_before_acquisition:
+                self._drop("target_not_seen_yet")
+                return True
+            self._event_once("searching", "target not seen yet: flying the supervisor's search (level, climb)")
+        elif step.mode == "search":
             self._event(
                 "vision_lost",
                 f"target lost for {self._controller.time_lost_s:.3f} s, beyond the hold time "

@@ -80,23 +80,33 @@ class LoopbackCamera:
 
 
 class QueueFrames:
-    """The companion's frame source in the loopback: frames the double publishes."""
+    """The companion's frame source in the loopback: frames the double publishes.
+
+    It also tells the double when the companion is done with a frame (it asked for the next
+    one), so that the lockstep never waits for a command the companion decided not to send.
+    """
 
     def __init__(self, maxsize: int = 16) -> None:
         self._queue: queue.Queue[Any] = queue.Queue(maxsize=maxsize)
         self._ended = False
+        self.published = 0  # frames handed over
+        self._returned = 0  # frames the companion took
+        self.finished = 0  # frames the companion is done with
 
     def publish(self, frame: flight.Frame | None) -> None:
         """Hand a frame over (None: no more frames); the oldest is dropped when full."""
         while True:
             try:
                 self._queue.put_nowait(frame)
-                return
+                break
             except queue.Full:
                 with contextlib.suppress(queue.Empty):
                     self._queue.get_nowait()
+        if frame is not None:
+            self.published += 1
 
     def poll(self, timeout: float) -> flight.Frame | None:
+        self.finished = self._returned  # asking again: done with every frame taken so far
         if self._ended:
             raise StopIteration
         try:
@@ -106,6 +116,7 @@ class QueueFrames:
         if frame is None:
             self._ended = True
             raise StopIteration
+        self._returned += 1
         return frame
 
 
@@ -154,7 +165,8 @@ class VehicleDoubleLink:
         expect: "attitude" (wait for SET_ATTITUDE_TARGET) or "landing_target".
         frames: the QueueFrames the companion reads.
         camera: the LoopbackCamera.
-        command_wait_s: wall time to wait for a frame's command before flying on without it.
+        command_wait_s: wall time to wait for a frame's command before flying on without it
+            (the wait also ends as soon as the companion is done with the frame).
         offboard_loss_s: simulated time without set-points after which offboard is left.
         engage_after_s: None: start in offboard; else start in position hold and enter offboard
             once set-points have streamed for this long (simulated time), as PX4 requires.
@@ -175,7 +187,7 @@ class VehicleDoubleLink:
         autopilot: str = "px4",
         expect: str = "attitude",
         hover_throttle: float = 0.5,
-        command_wait_s: float = 0.1,
+        command_wait_s: float = 1.0,
         offboard_loss_s: float = 1.0,
         engage_after_s: float | None = None,
         kill_stream_at_s: float | None = None,
@@ -302,7 +314,12 @@ class VehicleDoubleLink:
                 remaining = deadline - time.monotonic()
                 if remaining <= 0 or self.companion_done.is_set():
                     return False
-                self.conn.select(min(remaining, 0.05))
+                if self.frames.finished >= self.frames.published:
+                    # The companion moved on without answering this frame; whatever it sent
+                    # for it was sent before, so one more read settles it.
+                    deadline = time.monotonic()
+                    continue
+                self.conn.select(min(remaining, 0.002))
                 continue
             kind = msg.get_type()
             if kind == "BAD_DATA":
