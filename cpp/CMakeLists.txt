@@ -21,6 +21,8 @@ set(UAVTRACK_SOURCES
   src/scenario_schema.cpp
   src/batch.cpp
   src/supervisor.cpp
+  src/setpoint.cpp
+  src/timestamps.cpp
 )
 
 find_package(Threads REQUIRED)

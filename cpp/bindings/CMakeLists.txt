@@ -9,6 +9,7 @@ pybind11_add_module(_core
   bind_metrology.cpp
   bind_simulation.cpp
   bind_scenario.cpp
+  bind_flight.cpp
 )
 target_link_libraries(_core PRIVATE uavtrack::uavtrack)
 target_compile_definitions(_core PRIVATE UAVTRACK_VERSION="${PROJECT_VERSION}")

@@ -19,6 +19,8 @@ if(GTest_FOUND)
     test_simulation.cpp
     test_supervisor.cpp
     test_simulator.cpp
+    test_setpoint.cpp
+    test_timestamps.cpp
   )
   target_link_libraries(uavtrack_tests PRIVATE uavtrack::uavtrack GTest::gtest_main)
   target_compile_options(uavtrack_tests PRIVATE ${_uavtrack_test_warnings})

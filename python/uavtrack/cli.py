@@ -349,8 +349,10 @@ def _parser() -> argparse.ArgumentParser:
     t2.add_argument("--json", action="store_true", help='print {"rows": [...]}')
 
     from uavtrack import campaign
+    from uavtrack.mavlink import cli as mavlink_cli
 
     campaign.add_cli_parser(sub)
+    mavlink_cli.add_cli_parser(sub)
 
     gains = sub.add_parser("gains", help="check the gain conditions (26)-(27), (48)-(49) of a preset")
     gains.add_argument("scenario", metavar="SCENARIO", nargs="?", default="hover")
@@ -569,6 +571,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return campaign.run_cli(args)
     if args.command == "figures":
         return _cmd_figures(args)
+    if args.command in ("companion", "loopback"):
+        return int(args.handler(args))
     return _cmd_gains(args)
 
 
