@@ -19,6 +19,7 @@ set(UAVTRACK_SOURCES
   src/camera_sensor.cpp
   src/recorder.cpp
   src/scenario_schema.cpp
+  src/visibility.cpp
   src/batch.cpp
   src/supervisor.cpp
   src/setpoint.cpp

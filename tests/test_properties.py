@@ -1180,8 +1180,10 @@ TRAILING = {
     "frame_dropped": (),
     "centroid_px": (2,),
     "rotor_speeds": (4,),
+    "view_scale": (),
 }
 FEATURE_FIELDS = ("features_px", "virtual_features_px")
+GROUND_FIELDS = ("ground_velocity_est",)  # NaN in any sample without ground features
 ESTIMATE_FIELDS = ("centroid_px", "radius_px", "rel_position_est", "rel_velocity_est")
 BOOL_FIELDS = ("switching_outer", "switching_inner", "height_rejected", "frame_dropped")
 INT_FIELDS = ("tracking_mode", "features_rejected")
@@ -1228,6 +1230,8 @@ def check_simulation(raw: dict, n_features: int, duration: float, plant_rate: fl
             f"recorded {name} has inf {where} at t = {t[_first_rows(np.isinf(a), T)]}"
         )
         nan = np.isnan(a)
+        if name in GROUND_FIELDS:
+            continue
         if name in FEATURE_FIELDS:
             assert np.array_equal(nan[..., 0], nan[..., 1]), f"{name}: half-NaN pixel"
             continue

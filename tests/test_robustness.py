@@ -34,7 +34,7 @@ def wrap(a):
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
-FEATURE_FIELDS = ("features_px", "virtual_features_px")
+FEATURE_FIELDS = ("features_px", "virtual_features_px", "ground_velocity_est")
 ESTIMATE_FIELDS = ("centroid_px", "radius_px", "rel_position_est", "rel_velocity_est")
 
 
@@ -51,6 +51,9 @@ def assert_all_finite(result, *, always_tracking: bool = False) -> None:
         if not np.issubdtype(a.dtype, np.floating):
             continue
         assert not np.isinf(a).any(), f"{name} has inf"
+        if name == "ground_velocity_est" and result.scenario.ground_features == 0:
+            assert np.isnan(a).all(), "a velocity over ground without ground features"
+            continue
         bad = np.isnan(a).reshape(T, -1).any(axis=1)
         if not always_tracking:
             if name in FEATURE_FIELDS:

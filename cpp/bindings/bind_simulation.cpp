@@ -83,6 +83,8 @@ py::dict frame_to_python(const VisionInput& f) {
   d["rpy"] = vec_to_numpy<3>(f.rpy);
   d["body_rates"] = vec_to_numpy<3>(f.omega_B);
   d["height"] = static_cast<double>(f.height_m);
+  d["ground_px"] = to_numpy(f.ground_px);
+  d["ground_flow_px"] = to_numpy(f.ground_flow_px);
   return d;
 }
 
@@ -107,7 +109,8 @@ class PySimulator {
     sim_->submit_sensor_frame();
   }
   void submit(const py::object& features_px, const py::object& flow_px, const py::object& rpy,
-              const py::object& body_rates, double height) {
+              const py::object& body_rates, double height, const py::object& ground_px,
+              const py::object& ground_flow_px) {
     require_frame("submit");
     const int n = static_cast<int>(params_.target.points_m.rows());
     VisionInput f;
@@ -117,6 +120,18 @@ class PySimulator {
     f.omega_B = to_vec3(body_rates, "body_rates");
     if (std::isinf(height)) throw py::value_error("height must be finite or NaN (no reading), got " + format_value(height));
     f.height_m = static_cast<Scalar>(height);
+    if (ground_px.is_none() != ground_flow_px.is_none()) {
+      throw py::value_error("ground_px and ground_flow_px go together (both or neither)");
+    }
+    if (!ground_px.is_none()) {
+      const Array g = as_array(ground_px, "ground_px");
+      const int m = g.ndim() == 2 ? static_cast<int>(g.shape(0)) : 0;
+      if (m > kMaxFeatures) {
+        throw py::value_error("ground_px has " + std::to_string(m) + " rows; at most " + std::to_string(kMaxFeatures));
+      }
+      f.ground_px = rows_from(ground_px, "ground_px", m);
+      f.ground_flow_px = rows_from(ground_flow_px, "ground_flow_px", m);
+    }
     sim_->submit_frame(f);
   }
   void skip_frame() {
@@ -324,9 +339,11 @@ void bind_simulation(py::module_& m) {
       .def("submit_sensor_frame", &PySimulator::submit_sensor_frame,
            "Hand the built-in sensor model's frame to the supervisor (with its frame-drop fault).")
       .def("submit", &PySimulator::submit, py::arg("features_px"), py::arg("flow_px"), py::arg("rpy"),
-           py::arg("body_rates"), py::arg("height"),
+           py::arg("body_rates"), py::arg("height"), py::arg("ground_px") = py::none(),
+           py::arg("ground_flow_px") = py::none(),
            "Hand in a frame: (N, 2) features and flow in real-image pixels (origin top-left, NaN rows "
-           "where a feature is not seen), attitude (rad), gyro (rad/s), altimeter height (m, NaN: no reading).")
+           "where a feature is not seen), attitude (rad), gyro (rad/s), altimeter height (m, NaN: no reading), "
+           "and optionally (M, 2) static ground features with their flow (velocity over ground).")
       .def("skip_frame", &PySimulator::skip_frame, "This frame is lost: the command in force is held.")
       .def_property_readonly("state", &PySimulator::state, "True state: position, velocity, attitude, body_rates.")
       .def_property_readonly("target", &PySimulator::target,

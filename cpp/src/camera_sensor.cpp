@@ -38,20 +38,35 @@ Check FaultParams::validate() const noexcept {
       .require(std::isfinite(altimeter_spike_m), "altimeter_spike_m", "finite", altimeter_spike_m)
       .require(probability(altimeter_dropout_probability), "altimeter_dropout_probability", "in [0, 1]",
                altimeter_dropout_probability)
-      .require(gyro_bias_rad_s.allFinite(), "gyro_bias_rad_s", "finite", gyro_bias_rad_s.sum());
+      .require(gyro_bias_rad_s.allFinite(), "gyro_bias_rad_s", "finite", gyro_bias_rad_s.sum())
+      .require(std::isfinite(occlusion_start_s) && occlusion_start_s >= 0, "occlusion_start_s", "finite and >= 0",
+               occlusion_start_s)
+      .require(std::isfinite(occlusion_duration_s) && occlusion_duration_s >= 0, "occlusion_duration_s",
+               "finite and >= 0", occlusion_duration_s);
+  return c.result;
+}
+
+Check GroundParams::validate() const noexcept {
+  detail::Checker c;
+  c.require(features_per_image >= 0 && features_per_image <= kMaxFeatures, "features_per_image",
+            "in [0, kMaxFeatures]", features_per_image);
   return c.result;
 }
 
 IdealCameraSensor::IdealCameraSensor(const Camera& camera, const TargetParams& target, const NoiseParams& noise,
-                                     const FaultParams& faults, std::uint64_t stream) noexcept
+                                     const FaultParams& faults, const GroundParams& ground,
+                                     std::uint64_t stream) noexcept
     : camera_(camera),
       target_(target),
       noise_(noise),
       faults_(faults),
+      ground_(ground),
+      target_radius_m_((target.points_m.rowwise() - target.points_m.colwise().mean()).rowwise().norm().maxCoeff()),
       rng_pixel_(noise.seed, stream * 16 + kPixelStream),
       rng_flow_(noise.seed, stream * 16 + kFlowStream),
       rng_altimeter_(noise.seed, stream * 16 + kAltimeterStream),
-      rng_fault_(noise.seed, stream * 16 + kFaultStream) {}
+      rng_fault_(noise.seed, stream * 16 + kFaultStream),
+      rng_ground_(noise.seed, stream * 16 + kGroundStream) {}
 
 bool IdealCameraSensor::happens(Scalar probability) noexcept {
   return probability > 0 && rng_fault_.uniform() < probability;
@@ -89,6 +104,12 @@ void IdealCameraSensor::capture(const TruthSample& truth, VisionInput& frame) no
       image.px(i, 1) += faults_.feature_outlier_px * std::sin(angle);
     }
   }
+  const Scalar occluded_from = faults_.occlusion_start_s;
+  if (faults_.occlusion_duration_s > 0 && truth.t_s >= occluded_from &&
+      truth.t_s < occluded_from + faults_.occlusion_duration_s) {
+    image.px.setConstant(kNaN);  // the target is hidden; the ground is not
+    image.px_rate.setConstant(kNaN);
+  }
   frame.features_px = image.px;
   frame.flow_px = image.px_rate;
   frame.rpy = truth.rpy_measured;
@@ -101,6 +122,51 @@ void IdealCameraSensor::capture(const TruthSample& truth, VisionInput& frame) no
     h += faults_.altimeter_spike_m;
   }
   frame.height_m = h;
+  capture_ground(truth, frame);
+}
+
+void IdealCameraSensor::capture_ground(const TruthSample& truth, VisionInput& frame) noexcept {
+  constexpr Scalar kNaN = std::numeric_limits<Scalar>::quiet_NaN();
+  const int m = ground_.features_per_image;
+  frame.ground_px.resize(m, 2);
+  frame.ground_flow_px.resize(m, 2);
+  if (m == 0) return;
+  const RigidBodyState& x = *truth.state;
+  const Mat3 R = rotation_from_euler(x.rpy);
+  const Vec3 centroid = target_.points_m.colwise().mean().transpose() + truth.target_offset_I;
+  Points3 points(m, 3);
+  Mask valid(m);
+  for (int j = 0; j < m; ++j) {
+    // A pixel drawn uniformly over the image, and the ground point it sees (ray onto z = 0).
+    const Scalar u = camera_.width_px * Scalar(rng_ground_.uniform());
+    const Scalar n = camera_.height_px * Scalar(rng_ground_.uniform());
+    const Vec3 d = R * Vec3((u - camera_.u0_px) / camera_.focal_px, (n - camera_.n0_px) / camera_.focal_px, 1);
+    valid(j) = d.z() > Scalar(1e-6);
+    const Vec3 P = valid(j) ? Vec3(x.position_I + (-x.position_I.z() / d.z()) * d) : Vec3::Zero();
+    // The target covers the ground within its radius (with a 5 cm rim).
+    if ((P - centroid).head<2>().norm() < target_radius_m_ + Scalar(0.05)) valid(j) = false;
+    points.row(j) = P.transpose();
+  }
+  ImageMeasurement image;
+  observe(camera_, CameraPose{x.position_I, x.velocity_I, x.rpy, x.omega_B}, points, Points3::Zero(m, 3), image);
+  for (int j = 0; j < m; ++j) {
+    if (!valid(j) || !image.visible(j)) {
+      frame.ground_px.row(j).setConstant(kNaN);
+      frame.ground_flow_px.row(j).setConstant(kNaN);
+      continue;
+    }
+    Vec2 px = image.px.row(j).transpose(), flow = image.px_rate.row(j).transpose();
+    if (noise_.pixel_std_px > 0) {
+      px.x() += noise_.pixel_std_px * Scalar(rng_ground_.normal());
+      px.y() += noise_.pixel_std_px * Scalar(rng_ground_.normal());
+    }
+    if (noise_.flow_std_px_s > 0) {
+      flow.x() += noise_.flow_std_px_s * Scalar(rng_ground_.normal());
+      flow.y() += noise_.flow_std_px_s * Scalar(rng_ground_.normal());
+    }
+    frame.ground_px.row(j) = px.transpose();
+    frame.ground_flow_px.row(j) = flow.transpose();
+  }
 }
 
 ImuModel::ImuModel(const NoiseParams& noise, const FaultParams& faults, std::uint64_t stream) noexcept

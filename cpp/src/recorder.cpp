@@ -49,6 +49,10 @@ const std::array<OutputSpec, kOutputCount>& output_specs() noexcept {
       {Output::kHeightRejected, "height_rejected", "bool", 1, "", "", T::kBool,
        "the last altimeter reading was rejected"},
       {Output::kFrameDropped, "frame_dropped", "bool", 1, "", "", T::kBool, "the last camera frame was lost"},
+      {Output::kViewScale, "view_scale", "", 1, "", "", T::kFloat64,
+       "factor on the horizontal force that kept the target in view (1: none; keep_in_view)"},
+      {Output::kGroundVelocityEst, "ground_velocity_est", "m/s", 3, "x,y,z", "NED", T::kFloat64,
+       "velocity over ground from the ground features, NaN where there are none"},
   }};
   return kSpecs;
 }
@@ -150,6 +154,8 @@ void Recorder::record(const RecordSample& s, Trajectory& out) {
   w.flag(Output::kFeaturesRejected, s.features_rejected);
   w.flag(Output::kHeightRejected, s.height_rejected ? 1 : 0);
   w.flag(Output::kFrameDropped, s.frame_dropped ? 1 : 0);
+  w.put(Output::kViewScale, static_cast<double>(s.command->view_scale));
+  w.put_or_nan<3>(Output::kGroundVelocityEst, s.ground_velocity);
   ++out.samples;
 }
 

@@ -80,6 +80,9 @@ const ScenarioField kFields[] = {
     UAVTRACK_FIELD("u0_px", kScalar, "px", "camera", "camera", "u0_px", controller.camera.u0_px,
                    "principal point u (pixel origin: the image's top-left corner)"),
     UAVTRACK_FIELD("n0_px", kScalar, "px", "camera", "camera", "n0_px", controller.camera.n0_px, "principal point n"),
+    UAVTRACK_FIELD("ground_features", kCount, "per frame", "camera", "ground", "features_per_image",
+                   ground.features_per_image,
+                   "static ground points imaged per frame beside the target (0: none), for the velocity over ground"),
     UAVTRACK_FIELD("enforce_fov", kBool, "", "camera", "camera", "enforce_fov", controller.camera.enforce_fov,
                    "features outside the image are not seen (off in the paper presets)"),
     // metrology and estimator
@@ -97,6 +100,15 @@ const ScenarioField kFields[] = {
                    controller.metrology.collinearity_tol, "features whose scatter is flatter than this are collinear"),
     UAVTRACK_FIELD("rank_tol", kScalar, "", "metrology", "estimator", "rank_tol", controller.estimator.rank_tol,
                    "relative singular-value tolerance of the velocity least squares"),
+    // visibility-aware outer loop
+    UAVTRACK_FIELD("keep_in_view", kBool, "", "view", "view", "keep_in_view", controller.view.keep_in_view,
+                   "keep every target feature view_margin_px inside the image (docs/model.md §10; off: the paper's law)"),
+    UAVTRACK_FIELD("view_margin_px", kScalar, "px", "view", "view", "margin_px", controller.view.margin_px,
+                   "margin the predicted features keep from the image edges"),
+    UAVTRACK_FIELD("view_approach_rate_per_s", kScalar, "1/s", "view", "view", "approach_rate_per_s",
+                   controller.view.approach_rate_per_s, "horizontal approach speed limit per metre of height"),
+    UAVTRACK_FIELD("view_max_height_m", kScalar, "m", "view", "view", "max_height_m", controller.view.max_height_m,
+                   "the raised height reference stays below this"),
     // position loop
     UAVTRACK_FIELD("k_P", kScalar, "", "position loop", "position", "k_P", controller.position.k_P,
                    "weight of dxi in s = k_P dxi + k_D dv (eq. 23)"),
@@ -220,6 +232,10 @@ const ScenarioField kFields[] = {
                    "size of an altimeter spike"),
     UAVTRACK_FIELD("altimeter_dropout_probability", kScalar, "", "faults", "faults", "altimeter_dropout_probability",
                    faults.altimeter_dropout_probability, "the altimeter reads NaN (per frame)"),
+    UAVTRACK_FIELD("occlusion_start_s", kScalar, "s", "faults", "faults", "occlusion_start_s",
+                   faults.occlusion_start_s, "the target (not the ground) is hidden from this time"),
+    UAVTRACK_FIELD("occlusion_duration_s", kScalar, "s", "faults", "faults", "occlusion_duration_s",
+                   faults.occlusion_duration_s, "... for this long (0: no occlusion)"),
     UAVTRACK_FIELD("gyro_bias_rad_s", kVec3, "rad/s", "faults", "faults", "gyro_bias_rad_s", faults.gyro_bias_rad_s,
                    "constant gyro bias"),
     // noise

@@ -60,7 +60,8 @@ Check SimulationParams::validate() const noexcept {
                           detail::in_scope(target.validate(), "target"),
                           detail::in_scope(noise.validate(), "noise"),
                           detail::in_scope(supervisor.validate(), "supervisor"),
-                          detail::in_scope(faults.validate(), "faults")};
+                          detail::in_scope(faults.validate(), "faults"),
+                          detail::in_scope(ground.validate(), "ground")};
   for (const Check& g : groups) {
     if (!g.ok()) return g;
   }

@@ -18,7 +18,7 @@ Simulator::Simulator(const SimulationParams& params, const OutputSet& outputs, C
       dt_(Scalar(1) / params.plant_rate_hz),
       camera_dt_(static_cast<Scalar>(cam_div_) * dt_),
       n_features_(static_cast<int>(params.target.points_m.rows())),
-      ideal_(params.controller.camera, params.target, params.noise, params.faults, params.stream),
+      ideal_(params.controller.camera, params.target, params.noise, params.faults, params.ground, params.stream),
       sensor_(sensor != nullptr ? sensor : &ideal_),
       imu_(params.noise, params.faults, params.stream),
       // Camera frame j is captured at plant step j * cam_div - latency.
@@ -161,6 +161,7 @@ void Simulator::record() noexcept {
   s.features_rejected = report_.features_rejected;
   s.height_rejected = report_.height_rejected;
   s.frame_dropped = frame_dropped_;
+  s.ground_velocity = supervisor_.has_ground_velocity ? &supervisor_.ground_velocity_I : nullptr;
   Recorder::record(s, out_);
 }
 

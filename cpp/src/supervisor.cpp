@@ -132,8 +132,8 @@ bool features_ready(const Camera& camera, const SupervisorParams& sp, const Supe
 
 // Level, keep yaw, climb at the search rate (until max_height_m): a PI loop on the
 // altimeter-derived climb rate (the integral absorbs the mass mismatch; it is bounded).
-PositionCommand search_command(const ControllerParams& params, const SupervisorParams& sp, Scalar dt,
-                               SupervisorState& s) noexcept {
+PositionCommand climb_command(const ControllerParams& params, const SupervisorParams& sp, Scalar dt,
+                              SupervisorState& s) noexcept {
   if (!std::isfinite(s.climb_rate_mps)) s.climb_rate_mps = 0;
   const PositionLoopParams& pl = params.position;
   const Scalar target_rate = s.height_m < sp.max_height_m ? sp.climb_rate_mps : Scalar(0);
@@ -147,6 +147,25 @@ PositionCommand search_command(const ControllerParams& params, const SupervisorP
   c.attitude_rad = Vec3(0, 0, pl.yaw_setpoint_rad);
   c.force_I_N = Vec3(0, 0, -c.thrust_N);
   c.limited = c.thrust_N != thrust;
+  return c;
+}
+
+// The search: level and climb, and with a velocity over ground also hold the horizontal position
+// of the point where the target was last seen (the start point if it never was).
+PositionCommand search_command(const ControllerParams& params, const SupervisorParams& sp, Scalar dt,
+                               SupervisorState& s) noexcept {
+  PositionCommand c = climb_command(params, sp, dt, s);
+  if (!s.has_ground_velocity) return c;
+  const PositionLoopParams& pl = params.position;
+  const Vec3 e = (s.ever_tracked ? s.last_delta_xi : Vec3::Zero()) + s.displacement_I;
+  const Scalar m = pl.nominal_mass_kg;
+  const Vec3 F(-m * (pl.K_P.x() * e.x() + pl.K_D.x() * s.ground_velocity_I.x()),
+               -m * (pl.K_P.y() * e.y() + pl.K_D.y() * s.ground_velocity_I.y()), -c.thrust_N);
+  PositionCommand held = c;
+  if (command_from_force(pl, F, Vec3::Zero(), held) == Status::kOk) {
+    held.limited = held.limited || c.limited;
+    return held;
+  }
   return c;
 }
 
@@ -181,7 +200,20 @@ void fly_mode(const ControllerParams& params, const SupervisorParams& sp, Scalar
       // taken as zero: steer toward where the target was last seen without building up speed
       // (a propagated estimate accelerates the vehicle into a fast drift once it levels off).
       // On overflow the loop leaves the command as it was; the report says so.
-      report.position_status = position_loop(params.position, s.last_delta_xi, Vec3::Zero(), s.command);
+      if (s.has_ground_velocity || params.view.keep_in_view) {
+        Vec3 xi = s.last_delta_xi + Vec3(s.displacement_I.x(), s.displacement_I.y(), 0);
+        if (params.view.keep_in_view) {  // the approach speed limit of visibility.hpp, measure 1
+          const PositionLoopParams& pl = params.position;
+          const Scalar max_xy = std::min(pl.K_D.x() / pl.K_P.x(), pl.K_D.y() / pl.K_P.y()) *
+                                params.view.approach_rate_per_s * s.height_m;
+          const Scalar xy = xi.head<2>().norm();
+          if (xy > max_xy) xi.head<2>() *= max_xy / xy;
+        }
+        const Vec3 v = s.has_ground_velocity ? Vec3(s.ground_velocity_I.x(), s.ground_velocity_I.y(), 0) : Vec3::Zero();
+        report.position_status = position_loop(params.position, xi, v, s.command);
+      } else {
+        report.position_status = position_loop(params.position, s.last_delta_xi, Vec3::Zero(), s.command);
+      }
       break;
     case TrackingMode::kSearch:
       s.command = search_command(params, sp, dt_s, s);
@@ -249,6 +281,17 @@ Status supervised_outer_step(const ControllerParams& params, const SupervisorPar
   const Eigen::Index used = gate_features(params.camera, supervisor, input, dt_s, state, gated);
   report.features_used = static_cast<int>(used);
   report.features_rejected = static_cast<int>(input.features_px.rows() - used);
+  state.has_ground_velocity = false;
+  if (input.ground_px.rows() > 0 && state.has_height) {
+    gated.ground_px = input.ground_px;
+    gated.ground_flow_px = input.ground_flow_px;
+    VelocityEstimate ground;
+    report.ground_status = ground_velocity(params, gated, ground);
+    if (report.ground_status == Status::kOk && ground.delta_v_I.allFinite()) {
+      state.ground_velocity_I = ground.delta_v_I;
+      state.has_ground_velocity = true;
+    }
+  }
 
   // 2. The event of this frame.
   const Status status = try_outer_loop(params, supervisor, input, state, gated, out);
@@ -275,6 +318,11 @@ Status supervised_outer_step(const ControllerParams& params, const SupervisorPar
     state.time_lost_s += dt_s;
   }
   if (tr.to == TrackingMode::kSearch && state.mode != TrackingMode::kSearch) state.climb_integral = 0;
+  if (tr.to == TrackingMode::kTracking) {
+    state.displacement_I.setZero();
+  } else if (state.has_ground_velocity) {
+    state.displacement_I += dt_s * state.ground_velocity_I;  // dead reckoning over ground
+  }
   state.mode = tr.to;
 
   // 4. What the new mode flies. Never seen and no height: nothing to fly on.

@@ -15,16 +15,18 @@ Check ViewParams::validate() const noexcept {
   return c.result;
 }
 
-bool features_in_view(const Camera& camera, const Points2& v_px, const Vec3& b, Scalar margin) noexcept {
+Scalar view_violation_px(const Camera& camera, const Points2& v_px, const Vec3& b, Scalar margin) noexcept {
+  constexpr Scalar kBehind = Scalar(1e9);  // a feature behind the camera: as bad as it gets
   // R_tp = Ry(theta) Rx(phi) from its third column b (see the header).
   const Scalar sp = -b.y();
   const Scalar cp2 = Scalar(1) - sp * sp;
-  if (!(cp2 > 0)) return false;
+  if (!(cp2 > 0)) return kBehind;
   const Scalar cp = std::sqrt(cp2);
   const Scalar st = b.x() / cp, ct = b.z() / cp;
   const Scalar f = camera.focal_px;
   const Scalar u_lo = margin, u_hi = camera.width_px - margin;
   const Scalar n_lo = margin, n_hi = camera.height_px - margin;
+  Scalar worst = 0;
   for (Eigen::Index k = 0; k < v_px.rows(); ++k) {
     const Scalar qx = v_px(k, 0), qy = v_px(k, 1), qz = f;
     // c = R_tp^T q, rows of R_tp^T = columns of R_tp:
@@ -32,11 +34,15 @@ bool features_in_view(const Camera& camera, const Points2& v_px, const Vec3& b, 
     const Scalar c1 = ct * qx - st * qz;
     const Scalar c2 = st * sp * qx + cp * qy + ct * sp * qz;
     const Scalar c3 = st * cp * qx - sp * qy + ct * cp * qz;
-    if (!(c3 > 0)) return false;
+    if (!(c3 > 0)) return kBehind;
     const Scalar u = f * c1 / c3 + camera.u0_px, n = f * c2 / c3 + camera.n0_px;
-    if (!(u >= u_lo && u <= u_hi && n >= n_lo && n <= n_hi)) return false;
+    worst = std::max({worst, u_lo - u, u - u_hi, n_lo - n, n - n_hi});
   }
-  return true;
+  return worst;
+}
+
+bool features_in_view(const Camera& camera, const Points2& v_px, const Vec3& b, Scalar margin) noexcept {
+  return !(view_violation_px(camera, v_px, b, margin) > 0);
 }
 
 Scalar view_height_reference(const Camera& camera, const ViewParams& view, const ViewGeometry& g,
@@ -66,11 +72,13 @@ TiltPath tilt_path(const PositionLoopParams& position, const ViewGeometry& g, co
   return p;
 }
 
+// Whether the command keeps the image within `allowed_px` of the margin box, at the commanded
+// tilt and half-way to it.
 bool path_in_view(const PositionLoopParams& position, const Camera& camera, const ViewParams& view,
-                  const ViewGeometry& g, const Vec3& F) noexcept {
+                  const ViewGeometry& g, const Vec3& F, Scalar allowed_px) noexcept {
   const TiltPath p = tilt_path(position, g, F);
-  return features_in_view(camera, *g.virtual_px, p.end, view.margin_px) &&
-         features_in_view(camera, *g.virtual_px, p.mid, view.margin_px);
+  return view_violation_px(camera, *g.virtual_px, p.end, view.margin_px) <= allowed_px &&
+         view_violation_px(camera, *g.virtual_px, p.mid, view.margin_px) <= allowed_px;
 }
 
 }  // namespace
@@ -90,16 +98,19 @@ Status view_aware_position_loop(const PositionLoopParams& position, const Camera
   // 3. Scale the horizontal force until the predicted image stays inside.
   Vec3 s;
   const Vec3 F = position_force(position, dxi, delta_v_I, s);
+  // A command may not push the image further out than it is at the current tilt (when the
+  // target is already beyond the margin, commands that bring it back stay allowed).
+  const Scalar allowed = std::max(Scalar(0), view_violation_px(camera, *g.virtual_px, g.tilt_axis, view.margin_px));
   Scalar lambda = 1;
-  if (!path_in_view(position, camera, view, g, F)) {
+  if (!path_in_view(position, camera, view, g, F, allowed)) {
     auto scaled = [&F](Scalar l) { return Vec3(l * F.x(), l * F.y(), F.z()); };
-    if (!path_in_view(position, camera, view, g, scaled(0))) {
+    if (!path_in_view(position, camera, view, g, scaled(0), allowed)) {
       lambda = 0;
     } else {
       Scalar lo = 0, hi = 1;  // lo feasible, hi not
       for (int i = 0; i < view.bisection_steps; ++i) {
         const Scalar mid = Scalar(0.5) * (lo + hi);
-        (path_in_view(position, camera, view, g, scaled(mid)) ? lo : hi) = mid;
+        (path_in_view(position, camera, view, g, scaled(mid), allowed) ? lo : hi) = mid;
       }
       lambda = lo;
     }

@@ -2,6 +2,7 @@
 // from outside, and a run can be cancelled, limited in memory and restricted to some outputs.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 
@@ -22,10 +23,16 @@ SimulationParams noisy_hover(Scalar duration_s) {
   return p;
 }
 
+// Bit for bit, NaN included.
+bool same_bits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() &&
+         std::equal(a.begin(), a.end(), b.begin(), [](double x, double y) { return x == y || (x != x && y != y); });
+}
+
 void expect_same(const Trajectory& a, const Trajectory& b) {
   ASSERT_EQ(a.samples, b.samples);
   for (const OutputSpec& spec : output_specs()) {
-    EXPECT_EQ(a[spec.id], b[spec.id]) << spec.name;
+    EXPECT_TRUE(same_bits(a[spec.id], b[spec.id])) << spec.name;
     EXPECT_EQ(a.flags(spec.id), b.flags(spec.id)) << spec.name;
   }
   EXPECT_EQ(a.status, b.status);

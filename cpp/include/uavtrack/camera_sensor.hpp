@@ -41,6 +41,19 @@ struct FaultParams {
   Scalar altimeter_spike_m = 3;           ///< size of a spike (m)
   Scalar altimeter_dropout_probability = 0;  ///< the altimeter reads NaN
   Vec3 gyro_bias_rad_s = Vec3::Zero();    ///< constant gyro bias (rad/s)
+  Scalar occlusion_start_s = 0;           ///< the target (not the ground) is hidden from this time (s), >= 0
+  Scalar occlusion_duration_s = 0;        ///< ... for this long (s), >= 0 (0: no occlusion)
+
+  [[nodiscard]] Check validate() const noexcept;
+};
+
+/// The textured ground around the target (docs/model.md §10): static points on z = 0 that the
+/// camera images beside the target, for the velocity over ground.
+struct GroundParams {
+  /// Ground points per frame (0: none), at most kMaxFeatures: each frame draws this many pixels
+  /// uniformly over the image and images the ground point seen there (so they are inside the
+  /// field of view and on the plane z = 0), except where the target covers the ground.
+  int features_per_image = 0;
 
   [[nodiscard]] Check validate() const noexcept;
 };
@@ -72,18 +85,21 @@ class CameraSensor {
 class IdealCameraSensor final : public CameraSensor {
  public:
   IdealCameraSensor(const Camera& camera, const TargetParams& target, const NoiseParams& noise,
-                    const FaultParams& faults, std::uint64_t stream) noexcept;
+                    const FaultParams& faults, const GroundParams& ground, std::uint64_t stream) noexcept;
   void capture(const TruthSample& truth, VisionInput& frame) noexcept override;
   bool frame_dropped() noexcept override;
 
  private:
   bool happens(Scalar probability) noexcept;
+  void capture_ground(const TruthSample& truth, VisionInput& frame) noexcept;
 
   Camera camera_;
   TargetParams target_;
   NoiseParams noise_;
   FaultParams faults_;
-  Rng rng_pixel_, rng_flow_, rng_altimeter_, rng_fault_;
+  GroundParams ground_;
+  Scalar target_radius_m_;  ///< largest distance of a target point from the points' centroid
+  Rng rng_pixel_, rng_flow_, rng_altimeter_, rng_fault_, rng_ground_;
 };
 
 /// The IMU of the simulation: gyro = omega + bias + noise, attitude = truth + noise (yaw
@@ -101,6 +117,6 @@ class ImuModel {
 
 /// Noise stream numbers within a run's block of 16 (stable: they fix every seeded sequence).
 enum NoiseStream : std::uint64_t { kGyroStream = 1, kAttitudeStream = 2, kPixelStream = 3, kFlowStream = 4,
-                                   kAltimeterStream = 5, kFaultStream = 6 };
+                                   kAltimeterStream = 5, kFaultStream = 6, kGroundStream = 7 };
 
 }  // namespace uavtrack

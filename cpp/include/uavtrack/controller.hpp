@@ -24,6 +24,7 @@
 #include "uavtrack/position_loop.hpp"
 #include "uavtrack/status.hpp"
 #include "uavtrack/velocity_estimator.hpp"
+#include "uavtrack/visibility.hpp"
 
 namespace uavtrack {
 
@@ -34,6 +35,7 @@ struct ControllerParams {
   VelocityEstimatorParams estimator{};  ///< rank tolerance of the least-squares velocity
   PositionLoopParams position{};        ///< outer loop gains, nominal mass, yaw set-point, limits
   AttitudeLoopParams attitude{};        ///< inner loop gains, nominal inertia, torque limit
+  ViewParams view{};                    ///< keep the target in view (off: the paper's outer loop; visibility.hpp)
 
   /// First invalid field; Check::scope names the group ("camera", "metrology", ...).
   [[nodiscard]] Check validate() const noexcept;
@@ -48,6 +50,10 @@ struct VisionInput {
   Vec3 rpy = Vec3::Zero();     ///< attitude, ZYX Euler (roll, pitch, yaw) of B in I (rad)
   Vec3 omega_B = Vec3::Zero(); ///< gyro body rates, FRD body frame (rad/s)
   Scalar height_m = 0;         ///< altimeter: height of the camera above the target plane (m), > 0
+  /// M x 2 static ground features in the real image (px), same convention, M = 0 when none;
+  /// NaN rows for points not seen. They give the velocity over ground (ground_velocity()).
+  Points2 ground_px;
+  Points2 ground_flow_px;      ///< M x 2 their optic flow (px/s)
 };
 
 /// What one camera frame produced. Valid only when outer_loop_step() returned kOk; on
@@ -84,5 +90,12 @@ Status outer_loop_step(const ControllerParams& params, const VisionInput& input,
 /// \return kOk, or kNonFinite on NaN/inf input (out untouched: hold the previous torque).
 Status attitude_step(const ControllerParams& params, const Vec3& rpy, const Vec3& omega_B,
                      const PositionCommand& command, TorqueCommand& out) noexcept;
+
+/// The vehicle's velocity over ground (NED, m/s) in out.delta_v_I: the least squares (14)-(16)
+/// applied to the static ground features of `input` (the target velocity is 0 for the ground,
+/// docs/model.md §10), with the same altimeter height (the ground is the target's plane).
+/// Uses the finite rows of ground_px / ground_flow_px. Returns kOk, kTooFewFeatures (fewer than
+/// 3 finite rows), kNonFinite, kSingularAttitude, kBehindCamera or kRankDeficient.
+Status ground_velocity(const ControllerParams& params, const VisionInput& input, VelocityEstimate& out) noexcept;
 
 }  // namespace uavtrack

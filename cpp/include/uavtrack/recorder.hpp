@@ -45,6 +45,8 @@ enum class Output : int {
   kFeaturesRejected,
   kHeightRejected,
   kFrameDropped,
+  kViewScale,
+  kGroundVelocityEst,
   kCount
 };
 
@@ -123,6 +125,7 @@ struct RecordSample {
   int features_rejected = 0;
   bool height_rejected = false;
   bool frame_dropped = false;
+  const Vec3* ground_velocity = nullptr;         ///< velocity over ground this frame (nullptr: none)
 };
 
 /// Appends samples to a Trajectory. reserve() allocates every column once; record() then

@@ -33,6 +33,7 @@ struct SimulationParams {
   NoiseParams noise{};
   SupervisorParams supervisor{};   ///< gating and target-loss behaviour (supervisor.hpp)
   FaultParams faults{};
+  GroundParams ground{};           ///< ground texture for the velocity over ground (camera_sensor.hpp)
   RigidBodyState initial{};        ///< paper Scenario 1 by default (set in the constructor)
   std::uint64_t stream = 0;        ///< run index for batches: noise streams come from (seed, stream)
 

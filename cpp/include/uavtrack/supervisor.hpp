@@ -29,7 +29,11 @@
 //             speed);
 //   search    level (roll = pitch = 0), yaw at its set-point, climb at climb_rate_mps up to
 //             max_height_m with a PI loop on the altimeter-derived climb rate, to widen the view.
-//             Without vision nothing measures the horizontal velocity.
+// With ground features in the frames (VisionInput::ground_px), the velocity over ground they
+// give (ground_velocity()) is dead-reckoned from the moment the target is lost: hold then flies
+// the position loop on the last position error plus that displacement, with the velocity over
+// ground as the velocity error, and search holds the point where the target was last seen (the
+// start point if it never was) while it climbs, instead of drifting with the wind.
 //
 // The gates, every frame:
 //   features  a row is dropped when it is not finite, lies more than gate_margin_px outside the
@@ -125,6 +129,9 @@ struct SupervisorState {
   int height_rejections = 0;      ///< consecutive rejected finite, positive altimeter readings
   Scalar first_rejected_height_m = 0;  ///< the first of them (m), for the climb rate at a reset
   Scalar climb_integral = 0;      ///< integral term of the climb-rate loop (m/s^2)
+  Vec3 ground_velocity_I = Vec3::Zero();  ///< velocity over ground from the ground features (NED, m/s)
+  bool has_ground_velocity = false;       ///< ground_velocity_I is from this frame
+  Vec3 displacement_I = Vec3::Zero();     ///< dead-reckoned from it since the target was lost (m)
   Points2 predicted_px;           ///< N x 2 where each feature should be next frame (px)
   Mask has_prediction;            ///< N flags: row k of predicted_px is valid
 };
@@ -136,6 +143,7 @@ struct SupervisorReport {
   /// kNoAltimeter when it was not called for lack of a plausible height
   Status outer_status = Status::kOk;
   Status position_status = Status::kOk;  ///< of the hold-mode position loop (kOk in other modes)
+  Status ground_status = Status::kTooFewFeatures;  ///< of ground_velocity() on the ground features
   int features_used = 0;
   int features_rejected = 0;          ///< rows dropped by the gates this frame
   bool height_rejected = false;       ///< the altimeter reading was replaced by the prediction

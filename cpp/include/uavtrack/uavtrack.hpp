@@ -26,3 +26,4 @@
 #include "uavtrack/types.hpp"
 #include "uavtrack/velocity_estimator.hpp"
 #include "uavtrack/virtual_camera.hpp"
+#include "uavtrack/visibility.hpp"

@@ -23,8 +23,10 @@
 //      ground patch); it equals z_d when centred if sigma r_opt <= min(W, H) / 2 - margin;
 //   3. the horizontal part of the force F of eq. (20) (never the vertical part) scaled by the
 //      largest lambda in [0, 1] for which every feature, predicted at the commanded tilt and
-//      half-way to it from the current tilt, lies margin_px inside the image: lambda = 1 when
-//      that holds, else a bisection of fixed length (bisection_steps), else 0.
+//      half-way to it from the current tilt, lies margin_px inside the image -- or, when the
+//      image at the current tilt is already beyond that box, no further beyond it than now (so
+//      commands that bring it back stay allowed): lambda = 1 when that holds, else a bisection
+//      of fixed length (bisection_steps), else 0.
 // Bounded time: at most (bisection_steps + 2) * 2 * N predictions; no allocation.
 
 #include "uavtrack/camera.hpp"
@@ -36,7 +38,7 @@ namespace uavtrack {
 
 struct ViewParams {
   bool keep_in_view = false;          ///< off: the paper's outer loop
-  Scalar margin_px = 10;              ///< features are kept this far inside the image (px), >= 0
+  Scalar margin_px = 2;               ///< features are kept this far inside the image (px), >= 0
   Scalar approach_rate_per_s = Scalar(0.5);  ///< max horizontal approach speed per metre of height (1/s), > 0
   Scalar max_height_m = 10;           ///< the raised height reference stays below this (m), > 0
   int bisection_steps = 8;            ///< iterations of the search for lambda, in [1, 30]
@@ -53,6 +55,11 @@ struct ViewGeometry {
   Scalar cos_yaw = 1, sin_yaw = 0;      ///< of the current yaw (the virtual frame)
   Vec3 tilt_axis = Vec3::UnitZ();       ///< current body z axis in V: R_tp e3 = (c_phi s_theta, -s_phi, c_phi c_theta)
 };
+
+/// How far (px) the worst virtual feature, seen at the tilt whose body z axis in V is `b`
+/// (unit), lies beyond the box `margin_px` inside the image: <= 0 when all are inside, 1e9 when
+/// one is behind the camera.
+Scalar view_violation_px(const Camera& camera, const Points2& virtual_px, const Vec3& b, Scalar margin_px) noexcept;
 
 /// Whether every virtual feature, seen at the tilt whose body z axis in V is `b` (unit), lies
 /// `margin_px` inside the image (and in front of the camera).

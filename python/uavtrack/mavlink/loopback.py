@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from uavtrack import export
 from uavtrack.analysis import steady_state
 from uavtrack.mavlink._link import connect, local_port
 from uavtrack.mavlink.companion import Companion, CompanionConfig, CompanionReport
@@ -226,6 +227,9 @@ def _result(scenario: Scenario, double: VehicleDoubleLink, report: CompanionRepo
     fields = {k: raw[k] for k in ARRAY_FIELDS if k in raw}
     fields.update(fill)
     for name in ARRAY_FIELDS:
+        if name not in fields:  # an output the loopback does not measure: NaN (or 0) in its layout
+            dtype, shape = export.field_layout(name, T, len(scenario.target_points))
+            fields[name] = np.full(shape, np.nan) if dtype.kind == "f" else np.zeros(shape, dtype)
         fields[name] = np.asarray(fields[name])
         fields[name].setflags(write=False)
     events = [
