@@ -19,6 +19,7 @@ if(GTest_FOUND)
     test_simulation.cpp
     test_supervisor.cpp
     test_simulator.cpp
+    test_visibility.cpp
     test_setpoint.cpp
     test_timestamps.cpp
   )

@@ -170,8 +170,13 @@ struct Workspace {
   // The flight-software step: outer loop (metrology + estimator + position loop) and the
   // attitude loop, then one RK4 plant step.
   ControllerParams controller;
+  ControllerParams controller_in_view;  // the visibility-aware outer loop (keep_in_view)
+  SupervisorParams supervisor_params;
+  SupervisorState supervisor;
+  SupervisorReport report;
+  VelocityEstimate ground;
   VisionInput vision;
-  OuterLoopResult outer;
+  OuterLoopResult outer, outer_in_view, outer_supervised;
   TorqueCommand torque;
   VehicleParams vehicle;
   DisturbanceParams disturbance;
@@ -221,6 +226,14 @@ bool step(Workspace& w) {
   w.vision.omega_B = w.pose.omega_B;
   w.vision.height_m = h;
   ok = ok && outer_loop_step(w.controller, w.vision, w.outer) == Status::kOk;
+  ok = ok && outer_loop_step(w.controller_in_view, w.vision, w.outer_in_view) == Status::kOk;
+  // Ground features: the target's corners stand in for static ground points here (they move
+  // with the target, so the velocity is the relative one); what is counted is the allocation.
+  w.vision.ground_px = w.px;
+  w.vision.ground_flow_px = w.px_rate;
+  ok = ok && ground_velocity(w.controller, w.vision, w.ground) == Status::kOk;
+  ok = ok && supervised_outer_step(w.controller_in_view, w.supervisor_params, w.vision, Scalar(0.01), w.supervisor,
+                                   w.outer_supervised, w.report) == Status::kOk;
   ok = ok && attitude_step(w.controller, w.pose.rpy, w.pose.omega_B, w.outer.command, w.torque) ==
                  Status::kOk;
   ok = ok && w.outer.command.thrust_N > 0 && w.torque.torque_Nm.allFinite();
@@ -248,6 +261,9 @@ int main() {
   Workspace w;
   w.camera.enforce_fov = true;  // a realistic preset
   w.controller.camera = w.camera;
+  w.controller_in_view = w.controller;
+  w.controller_in_view.view.keep_in_view = true;
+  w.controller_in_view.view.margin_px = 60;  // wide enough to make the bisection run
   w.target0.resize(6, 3);
   w.target0 << 0.25, -0.05, 0, 0.10, 0.20, 0, -0.20, 0.15, 0, -0.25, -0.10, 0, -0.10, -0.20, 0,
       0.15, -0.15, 0;

@@ -209,6 +209,24 @@ def tracking_rms(result: SimulationResult, start_s: float | None = None) -> floa
     return float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
 
 
+def drift_while_lost(result: SimulationResult) -> float:
+    """The largest horizontal distance (m) the vehicle moved from where it was when the target
+    was lost, over every interval in which the supervisor was not tracking after having tracked
+    (hold and search; 0 when the target was never lost)."""
+    mode = result.tracking_mode
+    tracked = np.flatnonzero(mode == 0)
+    if not len(tracked):
+        return 0.0
+    worst = 0.0
+    lost = (mode != 0) & (np.arange(len(mode)) > tracked[0])
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], lost.astype(np.int8), [0]))))
+    for start, stop in zip(edges[::2], edges[1::2]):
+        anchor = result.position[start - 1, :2]
+        moved = np.hypot(*(result.position[start:stop, :2] - anchor).T)
+        worst = max(worst, float(moved.max()))
+    return worst
+
+
 def summary(result: SimulationResult, start_s: float | None = None) -> dict[str, object]:
     """The metrics of ``uavtrack run --json``."""
     scenario = result.scenario
@@ -237,4 +255,5 @@ def summary(result: SimulationResult, start_s: float | None = None) -> dict[str,
     out["nan_in_commands"] = result.nan_in_commands
     out["time_tracking_fraction"] = float(np.mean(result.tracking_mode == 0)) if len(result.t) else 0.0
     out["features_rejected_total"] = int(np.sum(result.features_rejected))
+    out["drift_while_lost_m"] = drift_while_lost(result)
     return out

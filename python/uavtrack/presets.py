@@ -130,6 +130,63 @@ def escape(**overrides: Any) -> Scenario:
     ).replace(**overrides)
 
 
+REALISTIC: dict[str, Any] = {
+    **REALISTIC_LIMITS,
+    **PAPER_NOISE,
+    "actuator": "rotors",
+    "camera_latency_s": 0.02,
+    "keep_in_view": True,
+    "view_margin_px": 10.0,
+    "ground_features": 12,
+}
+"""A vehicle that would fly (docs/model.md §10): the realistic camera of REALISTIC_LIMITS, the
+paper's sensor noise and disturbance, the rotor model with its 20 ms motor lag, a camera
+latency of 20 ms, the visibility-aware outer loop (10 px margin) and 12 ground features per
+frame for the velocity over ground."""
+
+
+def hover_real(**overrides: Any) -> Scenario:
+    """Scenario 1 flown as a real vehicle would (REALISTIC): hover above the rectangle from the
+    paper's start, keeping it in view."""
+    return hover(name="hover-real", notes="Scenario 1, realistic (docs/model.md §10)", **REALISTIC).replace(
+        **overrides
+    )
+
+
+REAL_TRACKING_START: tuple[float, float, float] = (0.3, 0.2, -3.0)
+"""Where the realistic tracking presets start: the whole target in view at t = 0. (From the
+paper's Scenario 2 start, (1, 1.5, -3) m, a 160 x 120 camera does not see the target.)"""
+
+
+def _tracking_real(name: str, path: str, **overrides: Any) -> Scenario:
+    return _tracking(name, path, **REALISTIC).replace(
+        initial_position=REAL_TRACKING_START, notes="Scenario 2, realistic (docs/model.md §10)", **overrides
+    )
+
+
+def track_circle_real(**overrides: Any) -> Scenario:
+    """The circle of Scenario 2 flown with the realistic settings (REALISTIC)."""
+    return _tracking_real("track-circle-real", "circle", **overrides)
+
+
+def track_s_real(**overrides: Any) -> Scenario:
+    """The S path of Scenario 2 flown with the realistic settings (REALISTIC)."""
+    return _tracking_real("track-s-real", "s", **overrides)
+
+
+def track_line_real(**overrides: Any) -> Scenario:
+    """The turning line of Scenario 2 flown with the realistic settings (REALISTIC)."""
+    return _tracking_real("track-line-real", "line", **overrides)
+
+
+def escape_real(**overrides: Any) -> Scenario:
+    """The escape with the realistic settings: the target dashes out of view at 5 s; the
+    vehicle holds its position over ground, searches and finds it again."""
+    return escape(name="escape-real", **{k: v for k, v in REALISTIC.items() if k not in REALISTIC_LIMITS}).replace(
+        **overrides
+    )
+
+
 PRESETS: dict[str, Callable[..., Scenario]] = {
     "hover": hover,
     "hover-irregular": hover_irregular,
@@ -139,6 +196,11 @@ PRESETS: dict[str, Callable[..., Scenario]] = {
     "track-s": track_s,
     "track-line": track_line,
     "escape": escape,
+    "hover-real": hover_real,
+    "track-circle-real": track_circle_real,
+    "track-s-real": track_s_real,
+    "track-line-real": track_line_real,
+    "escape-real": escape_real,
 }
 """Command-line names of the presets."""
 
@@ -152,6 +214,11 @@ DESCRIPTIONS: dict[str, str] = {
     "track-s": "paper Scenario 2: the rectangle moves on an S path, paper sensor noise (Figs. 14-15)",
     "track-line": "paper Scenario 2: 0.4 m/s along +x, turning to +y at 20 s, paper sensor noise (Figs. 16-17)",
     "escape": "field of view on: the target dashes out of view at 5 s and is searched for and found again",
+    "hover-real": "Scenario 1 as a real vehicle: field of view, noise, rotors, 20 ms latency, keep-in-view, ground flow",
+    "track-circle-real": "the circle of Scenario 2 with the realistic settings of hover-real",
+    "track-s-real": "the S path of Scenario 2 with the realistic settings of hover-real",
+    "track-line-real": "the turning line of Scenario 2 with the realistic settings of hover-real",
+    "escape-real": "the escape with the realistic settings: holds position over ground while searching",
 }
 """One line per preset, for ``uavtrack presets``."""
 
