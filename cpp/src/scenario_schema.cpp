@@ -128,6 +128,8 @@ const ScenarioField kFields[] = {
                    controller.position.nominal_mass_kg, "nominal mass m-bar the controller knows"),
     UAVTRACK_FIELD("yaw_setpoint_rad", kScalar, "rad", "position loop", "position", "yaw_setpoint_rad",
                    controller.position.yaw_setpoint_rad, "yaw set-point psi_d"),
+    UAVTRACK_FIELD("yaw_setpoint_from_initial", kBool, "", "position loop", "", "yaw_setpoint_from_initial",
+                   yaw_setpoint_from_initial, "the yaw set-point is the initial yaw (overrides yaw_setpoint_rad)"),
     UAVTRACK_FIELD("max_thrust_N", kScalar, "N", "position loop", "position", "max_thrust_N",
                    controller.position.max_thrust_N, "thrust limit"),
     UAVTRACK_FIELD("max_tilt_rad", kScalar, "rad", "position loop", "position", "max_tilt_rad",

@@ -25,6 +25,7 @@ Simulator::Simulator(const SimulationParams& params, const OutputSet& outputs, C
       ring_(static_cast<std::size_t>(latency_ / cam_div_ + 2)),
       shape_centroid_(params.target.points_m.colwise().mean().transpose()),
       x_(params.initial) {
+  if (p_.yaw_setpoint_from_initial) p_.controller.position.yaw_setpoint_rad = p_.initial.rpy.z();
   const std::size_t samples = static_cast<std::size_t>(n_steps_ / rec_div_ + 1);
   Recorder::reserve(out_, n_features_, samples, outputs);
   // At most one event per camera frame.

@@ -36,6 +36,9 @@ struct SimulationParams {
   GroundParams ground{};           ///< ground texture for the velocity over ground (camera_sensor.hpp)
   RigidBodyState initial{};        ///< paper Scenario 1 by default (set in the constructor)
   std::uint64_t stream = 0;        ///< run index for batches: noise streams come from (seed, stream)
+  /// The yaw set-point is the initial yaw (overrides controller.position.yaw_setpoint_rad): a
+  /// vehicle that keeps the heading it had when the run started (the paper sets both to 0.2).
+  bool yaw_setpoint_from_initial = false;
 
   SimulationParams() noexcept;
 

@@ -14,7 +14,7 @@ import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -67,6 +67,7 @@ _TOP_LEVEL = (
     "chunk_size",
     "window_start_s",
     "formats",
+    "require",
     "scenario",
     "params",
 )
@@ -116,6 +117,40 @@ def _read_toml(path: Path) -> dict[str, Any]:
         raise CampaignError(f"{path}: invalid TOML: {exc}") from None
 
 
+def _target_in_view(base: Scenario, sample: Mapping[str, Any]) -> bool:
+    """The whole target inside the image at t = 0 (the camera of the scenario, its field of
+    view enforced, every point at least 10 px inside)."""
+    from uavtrack import _core
+
+    try:
+        s = base.replace(**sample)
+    except (ValueError, TypeError):
+        return True  # an invalid draw is reported by the run itself, naming the field
+    camera = _core.Camera(
+        focal_px=s.focal_px, width_px=s.width_px, height_px=s.height_px, u0_px=s.u0_px, n0_px=s.n0_px
+    )
+    points = np.asarray(s.target_points)
+    m = _core.observe(points, s.initial_position, s.initial_attitude, camera=camera)
+    px = np.asarray(m.px)
+    margin = 10.0
+    return bool(
+        np.isfinite(px).all()
+        and (px[:, 0] >= margin).all()
+        and (px[:, 0] <= s.width_px - margin).all()
+        and (px[:, 1] >= margin).all()
+        and (px[:, 1] <= s.height_px - margin).all()
+    )
+
+
+REQUIREMENTS: dict[str, Callable[[Scenario, Mapping[str, Any]], bool]] = {
+    "target_in_view": _target_in_view,
+}
+"""Conditions a campaign may put on each run's draw (the ``require`` key)."""
+
+MAX_REDRAWS = 1000
+"""Draws tried per run before a campaign with ``require`` gives up on it."""
+
+
 @dataclass(frozen=True)
 class Campaign:
     """A Monte Carlo campaign (the Python form of the TOML file; see :mod:`uavtrack.campaign`).
@@ -136,6 +171,9 @@ class Campaign:
             :data:`MAX_CHUNKS` chunks).
         window_start_s: start of the steady-state window (s); None: half the duration.
         formats: formats of the final table, a subset of :data:`FORMATS`.
+        require: conditions every run's draw must meet, from :data:`REQUIREMENTS`; a draw that
+            fails is drawn again from the same generator (at most :data:`MAX_REDRAWS` times),
+            so the runs stay reproducible one by one.
     Invalid values raise :class:`CampaignError` naming the key, before anything runs.
     """
 
@@ -150,6 +188,7 @@ class Campaign:
     chunk_size: int = 25
     window_start_s: float | None = None
     formats: tuple[str, ...] = FORMATS
+    require: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         self._check_complete()
@@ -168,6 +207,11 @@ class Campaign:
                 spec = Distribution.from_spec(raw[name], f"params.{name}")
                 params[name] = bind(spec, name, getattr(base, name))
         object.__setattr__(self, "params", params)
+        require = (self.require,) if isinstance(self.require, str) else tuple(self.require)
+        for r in require:
+            if r not in REQUIREMENTS:
+                raise CampaignError(f"require: unknown requirement {r!r}; valid: {', '.join(REQUIREMENTS)}")
+        object.__setattr__(self, "require", require)
 
     def _check_complete(self) -> None:
         missing = []
@@ -285,6 +329,8 @@ class Campaign:
         }
         if self.window_start_s is not None:
             out["window_start_s"] = self.window_start_s
+        if self.require:
+            out["require"] = list(self.require)
         return out
 
     def config_hash(self) -> str:
@@ -311,7 +357,14 @@ class Campaign:
             raise IndexError(f"run must be in [0, {self.runs}), got {run}")
         base = self.base if base is None else base
         rng = np.random.default_rng([self.seed, run])
-        return {name: draw(d, rng, FIELD_KINDS[name], getattr(base, name)) for name, d in self.params.items()}
+        for _ in range(MAX_REDRAWS):
+            sample = {name: draw(d, rng, FIELD_KINDS[name], getattr(base, name)) for name, d in self.params.items()}
+            if all(REQUIREMENTS[r](base, sample) for r in self.require):
+                return sample
+        raise CampaignError(
+            f"run {run}: no draw in {MAX_REDRAWS} met the requirements {', '.join(self.require)}; "
+            "widen the distributions"
+        )
 
     def scenarios(self, run: int, base: Scenario | None = None) -> list[Scenario]:
         """Run ``run`` once per controller (same sampled fields, same seed). Replay one alone

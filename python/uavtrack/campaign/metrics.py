@@ -30,6 +30,8 @@ METRICS: tuple[str, ...] = (
     "peak_tilt_rad",
     "min_height_m",
     "visible_fraction",
+    "targets_lost",
+    "final_horizontal_error_m",
     "velocity_estimate_rms_mps",
     "tracking_rms_m",
     "centroid_max_px",
@@ -42,8 +44,9 @@ completed (``status == "ok"``): a run that stopped early has no steady state.
 ``peak_tilt_rad`` (the largest angle between the body z axis and the vertical) and
 ``min_height_m`` (the lowest height above the target plane) cover the whole flight;
 ``visible_fraction`` is the fraction of the scheduled samples (the full duration at
-``record_rate_hz``) in which every target feature was visible; ``duration_s`` is the time
-flown."""
+``record_rate_hz``) in which every target feature was visible; ``targets_lost`` counts the
+``target_lost`` events and ``final_horizontal_error_m`` is the true horizontal distance from
+the target at the last sample; ``duration_s`` is the time flown."""
 
 DERIVED: tuple[str, ...] = ("mass_mismatch", "disturbance_force_max_N", "disturbance_torque_max_Nm")
 """Columns computed from each run's scenario: the relative mass error (m - m_bar) / m_bar and
@@ -113,6 +116,8 @@ def _flight_columns(result: SimulationResult) -> dict[str, float]:
         "peak_tilt_rad": float(np.max(tilt)) if recorded else nan,
         "min_height_m": float(np.min(-result.position[:, 2])) if recorded else nan,
         "visible_fraction": float(np.count_nonzero(visible)) / scheduled,
+        "targets_lost": sum(e["kind"] == "target_lost" for e in result.events),
+        "final_horizontal_error_m": float(np.hypot(*result.rel_position_true[-1, :2])) if recorded else nan,
     }
 
 
