@@ -53,6 +53,21 @@ void controller_update(benchmark::State& state) {
   }
 }
 
+// The same frame with the visibility-aware outer loop on (docs/model.md §10): the target is in
+// view, so the loop checks the prediction once and keeps the paper's command.
+void controller_update_keep_in_view(benchmark::State& state) {
+  Frame f;
+  f.params.view.keep_in_view = true;
+  OuterLoopResult out;
+  TorqueCommand torque;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(f.input);
+    outer_loop_step(f.params, f.input, out);
+    attitude_step(f.params, f.input.rpy, f.input.omega_B, out.command, torque);
+    benchmark::DoNotOptimize(torque);
+  }
+}
+
 void outer_loop(benchmark::State& state) {
   Frame f;
   OuterLoopResult out;
@@ -108,6 +123,7 @@ void batch(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(controller_update);
+BENCHMARK(controller_update_keep_in_view);
 BENCHMARK(outer_loop);
 BENCHMARK(attitude_loop_only)->Name("attitude_loop");
 BENCHMARK(simulation_step)->Unit(benchmark::kMillisecond);

@@ -130,6 +130,16 @@ def cpp_benchmarks(build: Path, table: Table, repeat: int, quick: bool) -> None:
         table.add(
             f"C++ controller update, N = 4 ({label}) [ns]", ctl, "ns", "<= 150", statistics.median(ctl) <= 150
         )
+        kiv = values("controller_update_keep_in_view")
+        if kiv and ctl:
+            extra = [a - b for a, b in zip(kiv, ctl)]
+            table.add(
+                f"C++ controller update, keep_in_view on, minus off ({label}) [ns]",
+                extra,
+                "ns",
+                "<= 60",
+                statistics.median(extra) <= 60,
+            )
         table.add(f"C++ outer loop alone ({label}) [ns]", values("outer_loop"), "ns")
         table.add(f"C++ attitude loop alone ({label}) [ns]", values("attitude_loop"), "ns")
         step = values("simulation_step", "ns_per_step")
