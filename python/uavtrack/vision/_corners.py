@@ -1,0 +1,143 @@
+"""Sub-pixel polygon corners from the grey levels along its edges.
+
+Given approximate corners (within ``search_px`` of the truth), each edge is sampled at
+``samples`` points between its ends (keeping ``margin_px`` away from the corners); at each
+point the grey-level profile across the edge is read (bilinear, every 0.5 px over
++-search_px along the outward normal), the edge is located at the centroid of the profile's
+gradient peak (for a symmetric blur, the middle of the step), a line is fitted to those
+points (weighted least squares with one pass of outlier rejection), and each corner is the
+intersection of its two edges' lines. Coordinates are OpenCV's (pixel centres on integers).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+_PEAK_WINDOW = 3  # gradient samples (0.5 px each) either side of the peak in the centroid
+
+
+@dataclass
+class EdgeFit:
+    """The refined polygon: corners (N x 2, OpenCV pixels) with per-corner and per-edge checks."""
+
+    corners: np.ndarray
+    corner_ok: np.ndarray  # (N,) both edges fitted, lines not parallel, within max_shift_px
+    edge_ok: np.ndarray  # (N,) edge k (corner k -> k + 1) has enough valid profiles
+    edge_contrast: np.ndarray  # (N,) mean grey-level step across edge k (inside minus outside, in the
+    # target's polarity), NaN if none
+    edge_width: np.ndarray  # (N,) mean RMS width of the gradient across edge k (px), NaN if none
+    edge_samples: np.ndarray  # (N,) valid profiles of edge k
+
+
+def signed_area(poly: np.ndarray) -> float:
+    """Shoelace area; positive for the orientation of uavtrack's targets seen by the camera."""
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def refine_polygon(
+    image: np.ndarray,
+    corners: np.ndarray,
+    polarity: float,
+    *,
+    search_px: float = 3.0,
+    samples: int = 12,
+    margin_px: float = 1.5,
+    min_step: float = 15.0,
+    min_samples: int = 3,
+    max_shift_px: float = 3.0,
+    border_px: float = 0.5,
+) -> EdgeFit:
+    """Refine the corners of a polygon (N x 2, positive signed area) in a grey image (uint8 or
+    float32; OpenCV interpolates at 1/32 px).
+
+    ``polarity`` is +1 for a target brighter than its surroundings, -1 for a darker one. A
+    profile counts when it lies wholly inside the image and its step (inside minus outside,
+    times polarity) is at least ``min_step`` grey levels; an edge needs ``min_samples`` of them.
+    """
+    H, W = image.shape
+    P = np.asarray(corners, dtype=np.float64)
+    N = len(P)
+    nxt = np.arange(1, N + 1) % N
+    prv = np.arange(-1, N - 1) % N
+    d = P[nxt] - P
+    L = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
+    d /= np.maximum(L, 1e-9)[:, None]
+    normal = np.stack([d[:, 1], -d[:, 0]], axis=1)  # outward for a positive signed area
+    # positions along each edge (N, m) and offsets across it (J,)
+    a = np.minimum(margin_px, 0.25 * L)
+    s = a[:, None] + ((np.arange(samples) + 0.5) / samples)[None, :] * np.maximum(L - 2 * a, 0.0)[:, None]
+    offsets = np.arange(-search_px, search_px + 1e-9, 0.5)
+    J = len(offsets)
+    base = P[:, None, :] + s[..., None] * d[:, None, :]  # (N, m, 2)
+    pts = base[:, :, None, :] + offsets[None, None, :, None] * normal[:, None, None, :]  # (N, m, J, 2)
+    lo = pts.min(axis=2)
+    hi = pts.max(axis=2)
+    valid = (lo[..., 0] >= 0) & (hi[..., 0] <= W - 1) & (lo[..., 1] >= 0) & (hi[..., 1] <= H - 1)
+    flat = pts.reshape(1, -1, 2).astype(np.float32)
+    prof = cv2.remap(image, flat, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    prof = prof.reshape(N, samples, J).astype(np.float64)
+    if polarity < 0:
+        prof = -prof  # bright inside: decreasing outward
+    k = max(1, J // 4)
+    step = (prof[..., :k].sum(axis=2) - prof[..., -k:].sum(axis=2)) / k
+    g = prof[..., :-1] - prof[..., 1:]  # (N, m, J-1), positive across the edge
+    mid = 0.5 * (offsets[1:] + offsets[:-1])
+    peak = np.argmax(g, axis=2)
+    win = (np.abs(np.arange(J - 1)[None, None, :] - peak[..., None]) <= _PEAK_WINDOW) & (g > 0)
+    gw = np.where(win, g, 0.0)
+    gsum = gw.sum(axis=2)
+    valid &= (step >= min_step) & (gsum > 0) & (peak > 0) & (peak < J - 2)
+    gsum_safe = np.where(valid, gsum, 1.0)
+    e = np.where(valid, (gw * mid).sum(axis=2) / gsum_safe, 0.0)
+    gpos = np.maximum(g, 0.0)
+    gpos_sum = np.where(valid, gpos.sum(axis=2), 1.0)
+    width = np.sqrt((gpos * (mid[None, None, :] - e[..., None]) ** 2).sum(axis=2) / gpos_sum)
+    # line fit e = alpha + beta * s per edge (equal weights: weighting by the step would favour
+    # profiles whose outside is darker, which correlates with the texture gradient there and
+    # biases the edge outward), then one pass of outlier rejection
+    w = valid.astype(np.float64)
+    alpha, beta, resid = _line_fit(s, e, w)
+    sigma = np.sqrt((w * resid**2).sum(axis=1) / np.maximum(w.sum(axis=1), 1e-12))
+    keep = valid & (np.abs(resid) <= np.maximum(0.5, 2.5 * sigma)[:, None])
+    w = keep.astype(np.float64)
+    alpha, beta, _ = _line_fit(s, e, w)
+    n_ok = w.sum(axis=1)
+    edge_ok = (n_ok >= min_samples) & (L > 2.0)
+    # line k: A_k + t D_k; corner k = edge k-1 x edge k
+    A = P + alpha[:, None] * normal
+    D = d + beta[:, None] * normal
+    Ap, Dp = A[prv], D[prv]
+    cross = Dp[:, 0] * D[:, 1] - Dp[:, 1] * D[:, 0]
+    norms = np.sqrt((Dp**2).sum(axis=1) * (D**2).sum(axis=1))
+    corner_ok = edge_ok & edge_ok[prv] & (np.abs(cross) > 0.17 * norms)  # lines > ~10 degrees apart
+    cross_safe = np.where(corner_ok, cross, 1.0)
+    diff = A - Ap
+    tpar = (diff[:, 0] * D[:, 1] - diff[:, 1] * D[:, 0]) / cross_safe
+    refined = Ap + tpar[:, None] * Dp
+    shift2 = ((refined - P) ** 2).sum(axis=1)
+    corner_ok &= (shift2 <= max_shift_px**2) & np.isfinite(shift2)
+    rx, ry = refined[:, 0], refined[:, 1]
+    corner_ok &= (rx >= border_px - 0.5) & (rx <= W - 0.5 - border_px) & (ry >= border_px - 0.5) & (ry <= H - 0.5 - border_px)
+    refined = np.where(corner_ok[:, None], refined, P)
+    n_safe = np.where(n_ok > 0, n_ok, np.nan)
+    contrast = (np.where(keep, step, 0.0).sum(axis=1)) / n_safe
+    widths = (np.where(keep, width, 0.0).sum(axis=1)) / n_safe
+    return EdgeFit(refined, corner_ok, edge_ok, contrast, widths, n_ok.astype(int))
+
+
+def _line_fit(s: np.ndarray, e: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per row, the weighted least-squares line e = alpha + beta s; residuals."""
+    sw = w.sum(axis=1)
+    sw_safe = np.maximum(sw, 1e-12)
+    ms = (w * s).sum(axis=1) / sw_safe
+    me = (w * e).sum(axis=1) / sw_safe
+    ds = s - ms[:, None]
+    var = (w * ds**2).sum(axis=1)
+    beta = np.where(var > 1e-12, (w * ds * (e - me[:, None])).sum(axis=1) / np.maximum(var, 1e-12), 0.0)
+    alpha = me - beta * ms
+    resid = e - (alpha[:, None] + beta[:, None] * s)
+    return alpha, beta, resid
