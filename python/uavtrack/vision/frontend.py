@@ -559,7 +559,7 @@ class FrontEnd:
         polarities = {"bright": (1.0,), "dark": (-1.0,), "auto": (1.0, -1.0)}[p.polarity]
         if self._polarity and p.polarity == "auto" and self._ever:
             polarities = (self._polarity,)
-        seen: list[tuple[float, np.ndarray]] = []
+        tried = 0
         best: _Candidate | None = None
         for pol in polarities:
             work = sub if pol > 0 else cv2.bitwise_not(sub)
@@ -570,10 +570,9 @@ class FrontEnd:
                     poly = self._polygon(c, x0, y0, W, H)
                     if poly is None:
                         continue
-                    centre = poly.mean(axis=0)
-                    if any(q == pol and np.hypot(*(centre - cc)) < 1.5 for q, cc in seen):
-                        continue
-                    seen.append((pol, centre))
+                    tried += 1
+                    if tried > _MAX_CANDIDATES:
+                        return best
                     old = self._polarity
                     self._polarity = pol
                     try:
@@ -680,6 +679,9 @@ class FrontEnd:
         new = new.reshape(-1, 2).astype(np.float32)
         self._ground = np.vstack([keep, new]) if len(keep) else new
         return len(new)
+
+
+_MAX_CANDIDATES = 24  # blobs refined per detection at most (bounds its time)
 
 
 def _threshold_levels(work: np.ndarray) -> list[float]:
