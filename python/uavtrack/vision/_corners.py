@@ -30,6 +30,7 @@ class EdgeFit:
     # target's polarity), NaN if none
     edge_width: np.ndarray  # (N,) mean RMS width of the gradient across edge k (px), NaN if none
     edge_samples: np.ndarray  # (N,) valid profiles of edge k
+    edge_residual: np.ndarray  # (N,) RMS distance of edge k's points from its line (px), NaN if none
 
 
 def signed_area(poly: np.ndarray) -> float:
@@ -47,7 +48,7 @@ def refine_polygon(
     samples: int = 12,
     margin_px: float = 1.5,
     min_step: float = 15.0,
-    min_samples: int = 3,
+    min_samples: int = 6,
     max_shift_px: float = 3.0,
     border_px: float = 0.5,
 ) -> EdgeFit:
@@ -104,7 +105,7 @@ def refine_polygon(
     sigma = np.sqrt((w * resid**2).sum(axis=1) / np.maximum(w.sum(axis=1), 1e-12))
     keep = valid & (np.abs(resid) <= np.maximum(0.5, 2.5 * sigma)[:, None])
     w = keep.astype(np.float64)
-    alpha, beta, _ = _line_fit(s, e, w)
+    alpha, beta, resid = _line_fit(s, e, w)
     n_ok = w.sum(axis=1)
     edge_ok = (n_ok >= min_samples) & (L > 2.0)
     # line k: A_k + t D_k; corner k = edge k-1 x edge k
@@ -126,7 +127,8 @@ def refine_polygon(
     n_safe = np.where(n_ok > 0, n_ok, np.nan)
     contrast = (np.where(keep, step, 0.0).sum(axis=1)) / n_safe
     widths = (np.where(keep, width, 0.0).sum(axis=1)) / n_safe
-    return EdgeFit(refined, corner_ok, edge_ok, contrast, widths, n_ok.astype(int))
+    residual = np.sqrt((w * resid**2).sum(axis=1) / n_safe)
+    return EdgeFit(refined, corner_ok, edge_ok, contrast, widths, n_ok.astype(int), residual)
 
 
 def _line_fit(s: np.ndarray, e: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -74,10 +74,15 @@ class FrontEndParams:
     """Smallest target blob (px²)."""
     min_solidity: float = 0.9
     """Smallest area / convex-hull area of a target blob (the targets are convex)."""
-    approx_epsilon: float = 0.04
+    approx_epsilon: float = 0.025
     """Polygon fit tolerance as a fraction of the perimeter (only without ``expected_corners``)."""
     min_edge_step: float = 15.0
-    """Smallest grey-level step across an edge for it to count."""
+    """Smallest grey-level step across an edge for it to count while tracking."""
+    min_detect_step: float = 40.0
+    """Smallest mean grey-level step across every edge of a new detection (the default ground
+    texture's own blobs reach about 38)."""
+    max_edge_residual_px: float = 0.5
+    """Largest RMS distance of a new detection's edge points from their straight lines (px)."""
     edge_step_ratio: float = 0.4
     """... and at least this fraction of the target's recent edge step."""
     edge_search_px: float = 3.0
@@ -92,8 +97,9 @@ class FrontEndParams:
     """Lucas-Kanade window side (px, odd)."""
     lk_levels: int = 2
     """Lucas-Kanade pyramid levels above the image."""
-    lk_max_error: float = 40.0
-    """Largest LK patch error (mean absolute grey-level difference) of a kept track."""
+    lk_max_error: float = 12.0
+    """Largest LK patch error (mean absolute grey-level difference) of a kept track, or 4 times
+    the frame's median error if that is larger (an illumination change raises them all)."""
     ground_max_features: int = 16
     """Ground features tracked at most (the velocity estimator takes at most uavtrack.MAX_FEATURES)."""
     ground_min_features: int = 10
@@ -147,6 +153,8 @@ class FrontEndParams:
             ("min_solidity", _finite(self.min_solidity) and 0 < self.min_solidity <= 1, "in (0, 1]"),
             ("approx_epsilon", _finite(self.approx_epsilon) and 0 < self.approx_epsilon < 0.5, "in (0, 0.5)"),
             nonneg("min_edge_step"),
+            nonneg("min_detect_step"),
+            pos("max_edge_residual_px"),
             ("edge_step_ratio", _finite(self.edge_step_ratio) and 0 <= self.edge_step_ratio < 1, "in [0, 1)"),
             ("edge_search_px", _finite(self.edge_search_px) and 1 <= self.edge_search_px <= 10, "in [1, 10]"),
             integer("edge_samples", 3, 64),
@@ -211,8 +219,9 @@ class Detection:
     predicted_px: np.ndarray
     """(N, 2) where each corner was expected this frame (measured or not; NaN if unknown)."""
     lost: tuple[str, ...]
-    """Per corner: "" (measured), "left_frame" (predicted outside the image) or "not_found"
-    (inside the image but its edges were not found: covered, washed out, blurred)."""
+    """Per corner: "" (measured), "left_frame" (predicted outside the image, or closer to its
+    border than ``border_margin_px + edge_search_px``) or "not_found" (inside the image but its
+    edges were not found: covered, washed out, blurred)."""
     ground_features_px: np.ndarray
     """(M, 2) ground features tracked into this frame."""
     ground_flow_px: np.ndarray
@@ -359,7 +368,12 @@ class FrontEnd:
                 maxLevel=p.lk_levels, criteria=self._criteria,
             )
             nxt = nxt.reshape(-1, 2).astype(np.float64)
-            ok = (st.ravel() == 1) & (err.ravel() <= p.lk_max_error) & self._inside(nxt, 0.0)
+            err = err.ravel()
+            found = st.ravel() == 1
+            # the patch error rises for every point at an illumination change: compare each with the
+            # frame's median too
+            limit = max(p.lk_max_error, 4.0 * float(np.median(err[found]))) if found.any() else p.lk_max_error
+            ok = found & (err <= limit) & self._inside(nxt, 0.0)
             lk_c, lk_ok_c = nxt[:n_c], ok[:n_c]
             ground_next, ground_ok = nxt[n_c:], ok[n_c:]
 
@@ -368,7 +382,15 @@ class FrontEnd:
         if n_c:
             predicted = self._predict(prev_corners, lk_c, lk_ok_c, ground_prev, ground_next, ground_ok)
             fit = self._refine(imgf, predicted, passes=1)
-            measured = fit.corner_ok.copy()
+            measured = fit.corner_ok & ~_outliers(prev_corners, fit.corners, fit.corner_ok, _RIGID_TOL_PX)
+            if measured.any() and not measured.all():
+                # second attempt: the missing corners where the measured ones' motion puts them
+                motion = _fit_motion(prev_corners[measured], fit.corners[measured])
+                retry = np.where(measured[:, None], fit.corners, motion(prev_corners))
+                fit2 = self._refine(imgf, retry, passes=2)
+                ok2 = fit2.corner_ok & ~_outliers(prev_corners, fit2.corners, fit2.corner_ok, _RIGID_TOL_PX)
+                if ok2.sum() > measured.sum():
+                    fit, predicted, measured = fit2, retry, ok2
             corners = np.where(measured[:, None], fit.corners, predicted)
             if not measured.all():
                 # corners seen in the image but not found: after a few such frames (or none
@@ -409,10 +431,9 @@ class FrontEnd:
 
         # 3. status and per-corner reasons
         n = len(corners)
-        lost = tuple(
-            "" if measured[k] else ("not_found" if self._inside(corners[k : k + 1], p.border_margin_px)[0] else "left_frame")
-            for k in range(n)
-        )
+        # a corner whose edge profiles would cross the border cannot be measured: "left_frame"
+        measurable = self._inside(corners, p.border_margin_px + p.edge_search_px) if n else np.zeros(0, bool)
+        lost = tuple("" if measured[k] else ("not_found" if measurable[k] else "left_frame") for k in range(n))
         n_meas = int(measured.sum())
         if n == 0:
             status = TrackStatus.LOST if self._ever else TrackStatus.SEARCHING
@@ -532,6 +553,7 @@ class FrontEnd:
                  g_next: np.ndarray, g_ok: np.ndarray) -> np.ndarray:
         """This frame's corners: LK where it tracked them, the motion of those elsewhere (or of
         the ground, or none)."""
+        lk_ok = lk_ok & ~_outliers(prev, lk, lk_ok, _RIGID_TOL_PX)  # the corners move together
         out = np.where(lk_ok[:, None], lk, np.nan)
         missing = ~lk_ok
         if missing.any():
@@ -582,6 +604,8 @@ class FrontEnd:
                     if not fit.corner_ok.all():
                         continue
                     score = float(np.min(fit.edge_contrast))
+                    if score < p.min_detect_step or float(np.max(fit.edge_residual)) > p.max_edge_residual_px:
+                        continue
                     if best is None or score > best.score:
                         best = _Candidate(fit.corners, pol, fit, score)
         return best
@@ -644,13 +668,19 @@ class FrontEnd:
         ok = g_ok & self._inside(g_next, 0.5 * p.lk_window_px)
         if len(corners) >= 3 and np.isfinite(corners).all():
             ok &= ~_near_polygon(g_next, corners, p.ground_target_margin_px)
-        # the ground's common motion: drop tracks that disagree with an affine fit (twice)
-        for _ in range(2):
+        # the ground's common motion: drop tracks that disagree with an affine fit, first beyond
+        # 3 median residuals (robust to a few bad tracks), then beyond ground_outlier_px
+        src = g_prev.astype(np.float64)
+        if ok.sum() >= 3:  # gross failures first (a coarse pyramid level can send a track far off)
+            disp = g_next - src
+            spread = np.hypot(*(disp - np.median(disp[ok], axis=0)).T)
+            ok &= spread <= max(3.0, 4.0 * float(np.median(spread[ok])))
+        for final in (False, True):
             if ok.sum() < 4:
                 break
-            motion = _fit_motion(g_prev[ok].astype(np.float64), g_next[ok])
-            resid = np.hypot(*(motion(g_prev.astype(np.float64)) - g_next).T)
-            ok &= resid <= p.ground_outlier_px
+            resid = np.hypot(*(_fit_motion(src[ok], g_next[ok])(src) - g_next).T)
+            limit = p.ground_outlier_px if final else max(p.ground_outlier_px, 3.0 * float(np.median(resid[ok])))
+            ok &= resid <= limit
         px = g_next[ok]
         flow = (g_next[ok] - g_prev[ok].astype(np.float64)) / dt
         return px, flow, int(len(g_prev) - ok.sum()), g_next[ok].astype(np.float32)
@@ -682,6 +712,23 @@ class FrontEnd:
 
 
 _MAX_CANDIDATES = 24  # blobs refined per detection at most (bounds its time)
+_RIGID_TOL_PX = 1.5  # a corner further than this from where the others' motion puts it is an outlier
+
+
+def _outliers(src: np.ndarray, dst: np.ndarray, ok: np.ndarray, tol: float) -> np.ndarray:
+    """Rows of ``ok`` whose motion src -> dst disagrees with the others': each is compared
+    with the affine map of the other rows (at least 3 others; worst first, one at a time)."""
+    bad = np.zeros(len(src), bool)
+    while True:
+        idx = np.flatnonzero(ok & ~bad)
+        if len(idx) < 4:
+            return bad
+        err = np.array([np.hypot(*(_fit_motion(src[idx[idx != i]], dst[idx[idx != i]])(src[i : i + 1])[0] - dst[i]))
+                        for i in idx])
+        worst = int(np.argmax(err))
+        if err[worst] <= tol:
+            return bad
+        bad[idx[worst]] = True
 
 
 def _threshold_levels(work: np.ndarray) -> list[float]:
@@ -733,7 +780,7 @@ def _order_of(original: np.ndarray, reordered: np.ndarray) -> np.ndarray:
 def _reorder(fit: EdgeFit, order: np.ndarray) -> EdgeFit:
     """The fit with its corners in ``order`` (edge k starts at corner k)."""
     return EdgeFit(fit.corners[order], fit.corner_ok[order], fit.edge_ok[order], fit.edge_contrast[order],
-                   fit.edge_width[order], fit.edge_samples[order])
+                   fit.edge_width[order], fit.edge_samples[order], fit.edge_residual[order])
 
 
 def _fit_motion(src: np.ndarray, dst: np.ndarray):
