@@ -11,6 +11,7 @@ intersection of its two edges' lines. Coordinates are OpenCV's (pixel centres on
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -39,6 +40,20 @@ def signed_area(poly: np.ndarray) -> float:
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
+@functools.lru_cache(maxsize=32)
+def _grid(search_px: float, samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Offsets across an edge (J,), gradient mid-points (J-1,), fractions along it (m,), and
+    the gradient sample indices (J-1,)."""
+    offsets = np.arange(-search_px, search_px + 1e-9, 0.5)
+    mid = 0.5 * (offsets[1:] + offsets[:-1])
+    frac = (np.arange(samples) + 0.5) / samples
+    for a in (offsets, mid, frac):
+        a.setflags(write=False)
+    j = np.arange(len(offsets) - 1)
+    j.setflags(write=False)
+    return offsets, mid, frac, j
+
+
 def refine_polygon(
     image: np.ndarray,
     corners: np.ndarray,
@@ -64,39 +79,35 @@ def refine_polygon(
     N = len(P)
     nxt = np.arange(1, N + 1) % N
     prv = np.arange(-1, N - 1) % N
+    offsets, mid, frac, j = _grid(float(search_px), int(samples))
+    J = len(offsets)
     d = P[nxt] - P
-    L = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
+    L = np.sqrt((d * d).sum(axis=1))
     d /= np.maximum(L, 1e-9)[:, None]
     normal = np.stack([d[:, 1], -d[:, 0]], axis=1)  # outward for a positive signed area
-    # positions along each edge (N, m) and offsets across it (J,)
+    # positions along each edge (N, m), keeping margin_px from the corners, and the profiles
     a = np.minimum(margin_px, 0.25 * L)
-    s = a[:, None] + ((np.arange(samples) + 0.5) / samples)[None, :] * np.maximum(L - 2 * a, 0.0)[:, None]
-    offsets = np.arange(-search_px, search_px + 1e-9, 0.5)
-    J = len(offsets)
+    s = a[:, None] + frac[None, :] * np.maximum(L - 2 * a, 0.0)[:, None]
     base = P[:, None, :] + s[..., None] * d[:, None, :]  # (N, m, 2)
     pts = base[:, :, None, :] + offsets[None, None, :, None] * normal[:, None, None, :]  # (N, m, J, 2)
-    lo = pts.min(axis=2)
-    hi = pts.max(axis=2)
-    valid = (lo[..., 0] >= 0) & (hi[..., 0] <= W - 1) & (lo[..., 1] >= 0) & (hi[..., 1] <= H - 1)
-    flat = pts.reshape(1, -1, 2).astype(np.float32)
-    prof = cv2.remap(image, flat, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    ends = pts[:, :, [0, -1], :]  # a profile is a segment: inside the image iff both ends are
+    valid = ((ends >= 0) & (ends <= np.array([W - 1, H - 1]))).all(axis=(2, 3))
+    prof = cv2.remap(image, pts.reshape(1, -1, 2).astype(np.float32), None, cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_REPLICATE)
     prof = prof.reshape(N, samples, J).astype(np.float64)
     if polarity < 0:
         prof = -prof  # bright inside: decreasing outward
     k = max(1, J // 4)
     step = (prof[..., :k].sum(axis=2) - prof[..., -k:].sum(axis=2)) / k
     g = prof[..., :-1] - prof[..., 1:]  # (N, m, J-1), positive across the edge
-    mid = 0.5 * (offsets[1:] + offsets[:-1])
     peak = np.argmax(g, axis=2)
-    win = (np.abs(np.arange(J - 1)[None, None, :] - peak[..., None]) <= _PEAK_WINDOW) & (g > 0)
-    gw = np.where(win, g, 0.0)
+    gw = np.where((np.abs(j - peak[..., None]) <= _PEAK_WINDOW) & (g > 0), g, 0.0)
     gsum = gw.sum(axis=2)
     valid &= (step >= min_step) & (gsum > 0) & (peak > 0) & (peak < J - 2)
-    gsum_safe = np.where(valid, gsum, 1.0)
-    e = np.where(valid, (gw * mid).sum(axis=2) / gsum_safe, 0.0)
-    gpos = np.maximum(g, 0.0)
-    gpos_sum = np.where(valid, gpos.sum(axis=2), 1.0)
-    width = np.sqrt((gpos * (mid[None, None, :] - e[..., None]) ** 2).sum(axis=2) / gpos_sum)
+    gsum = np.where(valid, gsum, 1.0)
+    e = np.where(valid, (gw * mid).sum(axis=2) / gsum, 0.0)
+    gpos = np.maximum(g, 0.0)  # the whole profile: a blurred edge is wider than the centroid window
+    width = np.sqrt((gpos * (mid - e[..., None]) ** 2).sum(axis=2) / np.where(valid, gpos.sum(axis=2), 1.0))
     # line fit e = alpha + beta * s per edge (equal weights: weighting by the step would favour
     # profiles whose outside is darker, which correlates with the texture gradient there and
     # biases the edge outward), then one pass of outlier rejection
@@ -113,20 +124,18 @@ def refine_polygon(
     D = d + beta[:, None] * normal
     Ap, Dp = A[prv], D[prv]
     cross = Dp[:, 0] * D[:, 1] - Dp[:, 1] * D[:, 0]
-    norms = np.sqrt((Dp**2).sum(axis=1) * (D**2).sum(axis=1))
+    norms = np.sqrt((Dp * Dp).sum(axis=1) * (D * D).sum(axis=1))
     corner_ok = edge_ok & edge_ok[prv] & (np.abs(cross) > 0.17 * norms)  # lines > ~10 degrees apart
-    cross_safe = np.where(corner_ok, cross, 1.0)
     diff = A - Ap
-    tpar = (diff[:, 0] * D[:, 1] - diff[:, 1] * D[:, 0]) / cross_safe
+    tpar = (diff[:, 0] * D[:, 1] - diff[:, 1] * D[:, 0]) / np.where(corner_ok, cross, 1.0)
     refined = Ap + tpar[:, None] * Dp
     shift2 = ((refined - P) ** 2).sum(axis=1)
-    corner_ok &= (shift2 <= max_shift_px**2) & np.isfinite(shift2)
-    rx, ry = refined[:, 0], refined[:, 1]
-    corner_ok &= (rx >= border_px - 0.5) & (rx <= W - 0.5 - border_px) & (ry >= border_px - 0.5) & (ry <= H - 0.5 - border_px)
+    lo, hi = border_px - 0.5, np.array([W - 0.5 - border_px, H - 0.5 - border_px])
+    corner_ok &= (shift2 <= max_shift_px**2) & ((refined >= lo) & (refined <= hi)).all(axis=1)
     refined = np.where(corner_ok[:, None], refined, P)
     n_safe = np.where(n_ok > 0, n_ok, np.nan)
-    contrast = (np.where(keep, step, 0.0).sum(axis=1)) / n_safe
-    widths = (np.where(keep, width, 0.0).sum(axis=1)) / n_safe
+    contrast = (keep * step).sum(axis=1) / n_safe
+    widths = (keep * width).sum(axis=1) / n_safe
     residual = np.sqrt((w * resid**2).sum(axis=1) / n_safe)
     return EdgeFit(refined, corner_ok, edge_ok, contrast, widths, n_ok.astype(int), residual)
 

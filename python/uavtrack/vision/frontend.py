@@ -668,22 +668,24 @@ class FrontEnd:
         ok = g_ok & self._inside(g_next, 0.5 * p.lk_window_px)
         if len(corners) >= 3 and np.isfinite(corners).all():
             ok &= ~_near_polygon(g_next, corners, p.ground_target_margin_px)
-        # the ground's common motion: drop tracks that disagree with an affine fit, first beyond
-        # 3 median residuals (robust to a few bad tracks), then beyond ground_outlier_px
-        src = g_prev.astype(np.float64)
-        if ok.sum() >= 3:  # gross failures first (a coarse pyramid level can send a track far off)
-            disp = g_next - src
-            spread = np.hypot(*(disp - np.median(disp[ok], axis=0)).T)
-            ok &= spread <= max(3.0, 4.0 * float(np.median(spread[ok])))
-        for final in (False, True):
-            if ok.sum() < 4:
-                break
-            resid = np.hypot(*(_fit_motion(src[ok], g_next[ok])(src) - g_next).T)
-            limit = p.ground_outlier_px if final else max(p.ground_outlier_px, 3.0 * float(np.median(resid[ok])))
-            ok &= resid <= limit
-        px = g_next[ok]
-        flow = (g_next[ok] - g_prev[ok].astype(np.float64)) / dt
-        return px, flow, int(len(g_prev) - ok.sum()), g_next[ok].astype(np.float32)
+        src_l, dst_l = g_prev.tolist(), g_next.tolist()
+        idx = [i for i, k in enumerate(ok.tolist()) if k]
+        if len(idx) >= 4:
+            # gross failures first (a coarse pyramid level can send a track far off), then the
+            # tracks that disagree with the others' affine motion
+            du = sorted(dst_l[i][0] - src_l[i][0] for i in idx)[len(idx) // 2]
+            dv = sorted(dst_l[i][1] - src_l[i][1] for i in idx)[len(idx) // 2]
+            spread = {i: math.hypot(dst_l[i][0] - src_l[i][0] - du, dst_l[i][1] - src_l[i][1] - dv) for i in idx}
+            limit = max(3.0, 4.0 * sorted(spread.values())[len(idx) // 2])
+            idx = [i for i in idx if spread[i] <= limit]
+            if len(idx) >= 4:
+                a, b, c, d, e, f, _ = _affine_fit([src_l[i] for i in idx], [dst_l[i] for i in idx])
+                tol2 = p.ground_outlier_px**2
+                idx = [i for i in idx if (dst_l[i][0] - a * src_l[i][0] - b * src_l[i][1] - c) ** 2
+                       + (dst_l[i][1] - d * src_l[i][0] - e * src_l[i][1] - f) ** 2 <= tol2]
+        px = g_next[idx]
+        flow = (px - g_prev[idx]) / dt
+        return px, flow, len(g_prev) - len(idx), px.astype(np.float32)
 
     def _replenish(self, gray: np.ndarray, keep: np.ndarray, corners: np.ndarray | None) -> int:
         p = self.params
@@ -716,19 +718,66 @@ _RIGID_TOL_PX = 1.5  # a corner further than this from where the others' motion 
 
 
 def _outliers(src: np.ndarray, dst: np.ndarray, ok: np.ndarray, tol: float) -> np.ndarray:
-    """Rows of ``ok`` whose motion src -> dst disagrees with the others': each is compared
-    with the affine map of the other rows (at least 3 others; worst first, one at a time)."""
-    bad = np.zeros(len(src), bool)
+    """Rows of ``ok`` whose motion src -> dst disagrees with the others': the residual of each
+    row against the least-squares affine map of the other rows (needs 3 others), from one fit
+    through the leverages (r_i / (1 - h_ii)); the worst is dropped and the rest re-checked.
+    (Plain Python: for a handful of points it is several times faster than NumPy.)"""
+    bad = [False] * len(src)
+    okl = ok.tolist()
+    S, D = src.tolist(), dst.tolist()
     while True:
-        idx = np.flatnonzero(ok & ~bad)
-        if len(idx) < 4:
-            return bad
-        err = np.array([np.hypot(*(_fit_motion(src[idx[idx != i]], dst[idx[idx != i]])(src[i : i + 1])[0] - dst[i]))
-                        for i in idx])
-        worst = int(np.argmax(err))
-        if err[worst] <= tol:
-            return bad
-        bad[idx[worst]] = True
+        idx = [i for i in range(len(S)) if okl[i] and not bad[i]]
+        n = len(idx)
+        if n < 4:
+            return np.array(bad, bool)
+        fit = _affine_fit([S[i] for i in idx], [D[i] for i in idx])
+        if fit is None or fit[6] is None:
+            return np.array(bad, bool)
+        (a, b, c, d, e, f, (mx, my, sxx, sxy, syy, det)) = fit
+        over = []
+        for i in idx:
+            (x, y), (u, v) = S[i], D[i]
+            ru, rv = u - (a * x + b * y + c), v - (d * x + e * y + f)
+            xc, yc = x - mx, y - my
+            h = (syy * xc * xc - 2 * sxy * xc * yc + sxx * yc * yc) / det + 1.0 / n
+            if math.sqrt(ru * ru + rv * rv) / max(1.0 - h, 1e-9) > tol:
+                over.append(i)
+        if not over:
+            return np.array(bad, bool)
+        # one bad row makes every leave-one-out residual large (for 4 rows, all equal): drop the
+        # row whose displacement is furthest from the median displacement
+        du = sorted(D[i][0] - S[i][0] for i in idx)[n // 2]
+        dv = sorted(D[i][1] - S[i][1] for i in idx)[n // 2]
+        bad[max(over, key=lambda i: math.hypot(D[i][0] - S[i][0] - du, D[i][1] - S[i][1] - dv))] = True
+
+
+def _affine_fit(src: list, dst: list):
+    """Least-squares affine map of point pairs (lists of [x, y]): (a, b, c, d, e, f, stats) with
+    u = a x + b y + c, v = d x + e y + f and stats = (mx, my, sxx, sxy, syy, det) of the
+    centred sources; stats is None (and the map a translation) when the sources are collinear."""
+    n = len(src)
+    mx = sum(p[0] for p in src) / n
+    my = sum(p[1] for p in src) / n
+    mu = sum(q[0] for q in dst) / n
+    mv = sum(q[1] for q in dst) / n
+    sxx = sxy = syy = sxu = syu = sxv = syv = 0.0
+    for (x, y), (u, v) in zip(src, dst):
+        x, y, u, v = x - mx, y - my, u - mu, v - mv
+        sxx += x * x
+        sxy += x * y
+        syy += y * y
+        sxu += x * u
+        syu += y * u
+        sxv += x * v
+        syv += y * v
+    det = sxx * syy - sxy * sxy
+    if n < 3 or not det > 1e-9 * (sxx + syy) ** 2:
+        return 1.0, 0.0, mu - mx, 0.0, 1.0, mv - my, None
+    a = (syy * sxu - sxy * syu) / det
+    b = (sxx * syu - sxy * sxu) / det
+    d = (syy * sxv - sxy * syv) / det
+    e = (sxx * syv - sxy * sxv) / det
+    return a, b, mu - a * mx - b * my, d, e, mv - d * mx - e * my, (mx, my, sxx, sxy, syy, det)
 
 
 def _threshold_levels(work: np.ndarray) -> list[float]:
@@ -784,38 +833,32 @@ def _reorder(fit: EdgeFit, order: np.ndarray) -> EdgeFit:
 
 
 def _fit_motion(src: np.ndarray, dst: np.ndarray):
-    """A map fitted to point pairs: affine (>= 3 pairs, least squares), similarity (2), translation (1)."""
+    """A map fitted to point pairs, applied to (K, 2) arrays: affine (>= 3 non-collinear pairs,
+    least squares), similarity (2), translation (1 or collinear)."""
     n = len(src)
-    if n >= 3:
-        # least squares about the centroids (well conditioned): dst - cd = (src - cs) B
-        cs, cd = src.mean(axis=0), dst.mean(axis=0)
-        a, b = src - cs, dst - cd
-        ata = a.T @ a
-        if abs(np.linalg.det(ata)) > 1e-9 * max(float(np.trace(ata)), 1e-12) ** 2:
-            B = np.linalg.solve(ata, a.T @ b)
-            return lambda x: (x - cs) @ B + cd
-        return lambda x: x + (cd - cs)
     if n == 2:
-        a, b = src[1] - src[0], dst[1] - dst[0]
-        za, zb = complex(*a), complex(*b)
-        if abs(za) < 1e-9:
-            return lambda x: x + (dst.mean(axis=0) - src.mean(axis=0))
-        z = zb / za
-
-        def similarity(x: np.ndarray) -> np.ndarray:
-            w = ((x[:, 0] - src[0, 0]) + 1j * (x[:, 1] - src[0, 1])) * z
-            return np.column_stack([w.real + dst[0, 0], w.imag + dst[0, 1]])
-
-        return similarity
-    shift = dst[0] - src[0]
-    return lambda x: x + shift
+        (x0, y0), (x1, y1) = src.tolist()
+        (u0, v0), (u1, v1) = dst.tolist()
+        za, zb = complex(x1 - x0, y1 - y0), complex(u1 - u0, v1 - v0)
+        if abs(za) > 1e-9:
+            z = zb / za  # rotation and scale
+            M = np.array([[z.real, -z.imag], [z.imag, z.real]])
+            t = np.array([u0, v0]) - M @ [x0, y0]
+            return lambda x: x @ M.T + t
+    a, b, c, d, e, f, _ = _affine_fit(src.tolist(), dst.tolist())
+    M = np.array([[a, b], [d, e]])
+    t = np.array([c, f])
+    return lambda x: x @ M.T + t
 
 
 def _near_polygon(pts: np.ndarray, poly: np.ndarray, margin: float) -> np.ndarray:
     """Points inside the convex polygon (positive signed area) or within ``margin`` of it."""
-    q = np.roll(poly, -1, axis=0)
-    d = q - poly
-    length = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-9)
-    normal = np.column_stack([d[:, 1], -d[:, 0]]) / length[:, None]  # outward
-    dist = (pts[:, None, 0] - poly[None, :, 0]) * normal[None, :, 0] + (pts[:, None, 1] - poly[None, :, 1]) * normal[None, :, 1]
-    return np.all(dist <= margin, axis=1)
+    P = poly.tolist()
+    edges = []
+    for k in range(len(P)):
+        (x0, y0), (x1, y1) = P[k], P[(k + 1) % len(P)]
+        dx, dy = x1 - x0, y1 - y0
+        length = math.hypot(dx, dy) or 1e-9
+        edges.append((x0, y0, dy / length, -dx / length))  # a point and the outward normal
+    return np.array([all((x - x0) * nx + (y - y0) * ny <= margin for x0, y0, nx, ny in edges)
+                     for x, y in pts.tolist()], bool)
