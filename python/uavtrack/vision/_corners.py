@@ -113,10 +113,12 @@ def refine_polygon(
     # biases the edge outward), then one pass of outlier rejection
     w = valid.astype(np.float64)
     alpha, beta, resid = _line_fit(s, e, w)
-    sigma = np.sqrt((w * resid**2).sum(axis=1) / np.maximum(w.sum(axis=1), 1e-12))
-    keep = valid & (np.abs(resid) <= np.maximum(0.5, 2.5 * sigma)[:, None])
-    w = keep.astype(np.float64)
-    alpha, beta, resid = _line_fit(s, e, w)
+    keep = valid
+    if np.abs(resid[valid]).max(initial=0.0) > 0.5:  # outliers: drop them and fit again
+        sigma = np.sqrt((w * resid**2).sum(axis=1) / np.maximum(w.sum(axis=1), 1e-12))
+        keep = valid & (np.abs(resid) <= np.maximum(0.5, 2.5 * sigma)[:, None])
+        w = keep.astype(np.float64)
+        alpha, beta, resid = _line_fit(s, e, w)
     n_ok = w.sum(axis=1)
     edge_ok = (n_ok >= min_samples) & (L > 2.0)
     # line k: A_k + t D_k; corner k = edge k-1 x edge k

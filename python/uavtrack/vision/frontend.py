@@ -95,8 +95,9 @@ class FrontEndParams:
     """Corners closer than this to the image border count as outside (px)."""
     lk_window_px: int = 11
     """Lucas-Kanade window side (px, odd)."""
-    lk_levels: int = 2
-    """Lucas-Kanade pyramid levels above the image."""
+    lk_levels: int = 1
+    """Lucas-Kanade pyramid levels above the image (1: image motion up to about 13 px per frame;
+    each further level doubles it, at about 30 % more LK time)."""
     lk_max_error: float = 12.0
     """Largest LK patch error (mean absolute grey-level difference) of a kept track, or 4 times
     the frame's median error if that is larger (an illumination change raises them all)."""
@@ -372,7 +373,7 @@ class FrontEnd:
             found = st.ravel() == 1
             # the patch error rises for every point at an illumination change: compare each with the
             # frame's median too
-            limit = max(p.lk_max_error, 4.0 * float(np.median(err[found]))) if found.any() else p.lk_max_error
+            limit = max(p.lk_max_error, 4.0 * _median(err[found].tolist())) if found.any() else p.lk_max_error
             ok = found & (err <= limit) & self._inside(nxt, 0.0)
             lk_c, lk_ok_c = nxt[:n_c], ok[:n_c]
             ground_next, ground_ok = nxt[n_c:], ok[n_c:]
@@ -461,8 +462,8 @@ class FrontEnd:
         if fit is not None and n_meas:
             good = fit.edge_ok & np.isfinite(fit.edge_contrast)
             if good.any():
-                edge_step = float(np.median(fit.edge_contrast[good]))
-                edge_width = float(np.median(fit.edge_width[good]))
+                edge_step = _median(fit.edge_contrast[good].tolist())
+                edge_width = _median(fit.edge_width[good].tolist())
                 self._edge_step = edge_step if not math.isfinite(self._edge_step) else (
                     0.7 * self._edge_step + 0.3 * edge_step)
                 if edge_width > p.blur_width_px:
@@ -749,6 +750,13 @@ def _outliers(src: np.ndarray, dst: np.ndarray, ok: np.ndarray, tol: float) -> n
         du = sorted(D[i][0] - S[i][0] for i in idx)[n // 2]
         dv = sorted(D[i][1] - S[i][1] for i in idx)[n // 2]
         bad[max(over, key=lambda i: math.hypot(D[i][0] - S[i][0] - du, D[i][1] - S[i][1] - dv))] = True
+
+
+def _median(values: list) -> float:
+    """Median of a short list (NumPy's costs 20 us)."""
+    v = sorted(values)
+    n = len(v)
+    return float(v[n // 2]) if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
 
 
 def _affine_fit(src: list, dst: list):

@@ -226,8 +226,7 @@ class Renderer:
         return self._corners(self._ground_to_pixel(xi, R), _vector(target_position, "target_position"))
 
     def _corners(self, G2P: np.ndarray, offset: np.ndarray) -> np.ndarray:
-        pts = self.target_points[:, :2] + offset[:2]
-        hom = np.column_stack([pts, np.ones(len(pts))]) @ G2P.T
+        hom = (self.target_points[:, :2] + offset[:2]) @ G2P[:, :2].T + G2P[:, 2]
         out = hom[:, :2] / hom[:, 2:3]
         out[hom[:, 2] <= 1e-12] = np.nan
         return out
@@ -331,8 +330,8 @@ class Renderer:
         P2G = self._pixel_to_ground(xi, R) @ self._A  # OpenCV pixel -> ground (x, y, w)
         level, scale = self._mip_level(self._ground, p.ground_texel_m, P2G)
         tile, size = self._ground[level], self._ground[level].shape[0] - 2 * self._pad
-        S = np.diag([1.0 / (p.ground_texel_m * scale), 1.0 / (p.ground_texel_m * scale), 1.0])
-        M = S @ P2G
+        M = P2G.copy()
+        M[:2] *= 1.0 / (p.ground_texel_m * scale)
         c = M @ [(W - 1) / 2, (H - 1) / 2, 1.0]
         if c[2] > 1e-9:  # shift by whole periods: the image centre into the tile, past the padding
             M[:2] += np.outer(self._pad - size * np.floor(c[:2] / c[2] / size), M[2])
@@ -340,8 +339,8 @@ class Renderer:
             M[:2] += self._pad * M[2]
         img = cv2.warpPerspective(tile, M, (W, H), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                   borderMode=cv2.BORDER_WRAP)
-        corner_w = np.array([[0, 0, 1], [W - 1, 0, 1], [0, H - 1, 1], [W - 1, H - 1, 1.0]]) @ P2G[2]
-        if np.any(corner_w <= 1e-9):  # the horizon is in view
+        g, h, i = P2G[2].tolist()
+        if min(i, g * (W - 1) + i, h * (H - 1) + i, g * (W - 1) + h * (H - 1) + i) <= 1e-9:  # horizon in view
             if self._grid is None:
                 self._grid = np.meshgrid(np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64))
             gx, gy = self._grid
@@ -357,12 +356,15 @@ class Renderer:
         if len(mips) == 1:
             return 0, 1.0
         x, y = ((self.width - 1) / 2, (self.height - 1) / 2) if at is None else at
-        pts = np.array([[x, y, 1.0], [x + 1, y, 1.0], [x, y + 1, 1.0]]) @ P2G.T
-        if np.any(pts[:, 2] <= 1e-12):
-            return len(mips) - 1, float(2 ** (len(mips) - 1))
-        g = pts[:, :2] / pts[:, 2:3] / texel_m
-        area = abs((g[1, 0] - g[0, 0]) * (g[2, 1] - g[0, 1]) - (g[1, 1] - g[0, 1]) * (g[2, 0] - g[0, 0]))
-        footprint = math.sqrt(area)  # texels per pixel side
+        (a, b, c), (d, e, f), (g, h, i) = P2G.tolist()
+        pts = []
+        for px, py in ((x, y), (x + 1, y), (x, y + 1)):
+            w = g * px + h * py + i
+            if w <= 1e-12:
+                return len(mips) - 1, float(2 ** (len(mips) - 1))
+            pts.append(((a * px + b * py + c) / w, (d * px + e * py + f) / w))
+        (u0, v0), (u1, v1), (u2, v2) = pts
+        footprint = math.sqrt(abs((u1 - u0) * (v2 - v0) - (v1 - v0) * (u2 - u0))) / texel_m  # texels per pixel
         level = min(len(mips) - 1, math.floor(math.log2(footprint))) if footprint > 1 else 0
         return level, float(2**level)
 
@@ -387,32 +389,32 @@ class Renderer:
         uv = self._corners(self._ground_to_pixel(xi, R), offset)
         if not np.all(np.isfinite(uv)):
             return  # part of the target at or above the horizon: not drawn
-        x0 = max(0, math.floor(float(uv[:, 0].min())) - 1)
-        y0 = max(0, math.floor(float(uv[:, 1].min())) - 1)
-        x1 = min(W, math.ceil(float(uv[:, 0].max())) + 1)
-        y1 = min(H, math.ceil(float(uv[:, 1].max())) + 1)
+        us, ns = uv[:, 0].tolist(), uv[:, 1].tolist()
+        x0, y0 = max(0, math.floor(min(us)) - 1), max(0, math.floor(min(ns)) - 1)
+        x1, y1 = min(W, math.ceil(max(us)) + 1), min(H, math.ceil(max(ns)) + 1)
         if x1 <= x0 or y1 <= y0:
             return
         w, h = x1 - x0, y1 - y0
         s = int(p.supersample)
         # coverage: the polygon in sub-pixels whose centres are at ((j + 0.5)/s, (i + 0.5)/s) of the ROI
-        sub = _inset_for_fill((uv - [x0, y0]) * s - 0.5)
+        sub = _inset_for_fill([((u - x0) * s - 0.5, (n - y0) * s - 0.5) for u, n in zip(us, ns)])
         canvas = np.zeros((h * s, w * s), np.uint8)
-        cv2.fillPoly(canvas, [np.round(sub * 256).astype(np.int32)], 255, lineType=cv2.LINE_8, shift=8)
+        cv2.fillPoly(canvas, [np.array([(round(x * 256), round(y * 256)) for x, y in sub], np.int32)], 255,
+                     lineType=cv2.LINE_8, shift=8)
         if s > 1:  # the mean of s x s sub-pixels (uint8: exact to 1/255 of a pixel's coverage)
             canvas = cv2.resize(canvas, (w, h), interpolation=cv2.INTER_AREA)
         cover = canvas.astype(np.float32)
         cover *= np.float32(1.0 / 255.0)
         # target texture: OpenCV ROI pixel -> target-local ground point -> texel
-        T = np.array([[1.0, 0.0, x0], [0.0, 1.0, y0], [0.0, 0.0, 1.0]])
-        local = np.array([[1.0, 0.0, -offset[0]], [0.0, 1.0, -offset[1]], [0.0, 0.0, 1.0]]) @ P2G @ T
+        # ROI pixel -> target-local ground point (x - x_t, y - y_t) -> texel
+        local = P2G.copy()
+        local[:, 2] += x0 * local[:, 0] + y0 * local[:, 1]
+        local[:2] -= np.outer(offset[:2] + self._target_origin, local[2])
         mips = self._target_tex
         level, scale = self._mip_level(mips, p.target_texel_m, local, at=((w - 1) / 2, (h - 1) / 2))
-        step = p.target_texel_m * scale
         # level-L texel j is centred on level-0 coordinate 2**L j (pyrDown), i.e. on origin + step j
-        S = np.array([[1.0 / step, 0.0, -self._target_origin[0] / step],
-                      [0.0, 1.0 / step, -self._target_origin[1] / step], [0.0, 0.0, 1.0]])
-        tex = cv2.warpPerspective(mips[level], S @ local, (w, h),
+        local[:2] *= 1.0 / (p.target_texel_m * scale)
+        tex = cv2.warpPerspective(mips[level], local, (w, h),
                                   flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REFLECT)
         roi = img[y0:y1, x0:x1]
         roi += cover * (tex - roi)
@@ -421,31 +423,37 @@ class Renderer:
 _MASK64 = (1 << 64) - 1
 
 
-def _inset_for_fill(poly: np.ndarray) -> np.ndarray:
-    """The polygon moved inward so that ``cv2.fillPoly`` covers the original area.
+def _inset_for_fill(poly: list) -> list:
+    """The polygon (list of (x, y)) moved inward so that ``cv2.fillPoly`` covers the original area.
 
     fillPoly also sets the pixels of the outline it rasterises (one per row or column along
     each edge, the nearest to the line), which widens the filled region by
     0.5 * max(|cos a|, |sin a|) pixel on average for an edge at angle a; each edge's line is
     moved inward by that amount and the vertices are the intersections of adjacent lines.
     """
-    d = np.roll(poly, -1, axis=0) - poly
-    length = np.hypot(d[:, 0], d[:, 1])
-    if np.any(length < 1e-9):
-        return poly
-    d /= length[:, None]
-    x, y = poly[:, 0], poly[:, 1]
-    sign = 1.0 if np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0 else -1.0
-    inward = sign * np.column_stack([-d[:, 1], d[:, 0]])
-    base = poly + inward * (0.5 * np.maximum(np.abs(d[:, 0]), np.abs(d[:, 1])))[:, None]
-    # vertex k: intersection of edge k-1 (through base[k-1], along d[k-1]) and edge k
-    bp, dp = np.roll(base, 1, axis=0), np.roll(d, 1, axis=0)
-    cross = dp[:, 0] * d[:, 1] - dp[:, 1] * d[:, 0]
-    if np.any(np.abs(cross) < 1e-6):
-        return poly
-    diff = base - bp
-    s = (diff[:, 0] * d[:, 1] - diff[:, 1] * d[:, 0]) / cross
-    return bp + s[:, None] * dp
+    n = len(poly)
+    area2 = sum(poly[k][0] * poly[(k + 1) % n][1] - poly[(k + 1) % n][0] * poly[k][1] for k in range(n))
+    sign = 1.0 if area2 > 0 else -1.0
+    lines = []  # (point on the moved line, unit direction) per edge
+    for k in range(n):
+        (x0, y0), (x1, y1) = poly[k], poly[(k + 1) % n]
+        dx, dy = x1 - x0, y1 - y0
+        length = math.hypot(dx, dy)
+        if length < 1e-9:
+            return poly
+        dx, dy = dx / length, dy / length
+        shift = 0.5 * max(abs(dx), abs(dy))
+        lines.append((x0 - sign * dy * shift, y0 + sign * dx * shift, dx, dy))
+    out = []
+    for k in range(n):
+        bx, by, ex, ey = lines[k - 1]  # edge k-1 ends at vertex k
+        ax, ay, dx, dy = lines[k]
+        cross = ex * dy - ey * dx
+        if abs(cross) < 1e-6:
+            return poly
+        t = ((ax - bx) * dy - (ay - by) * dx) / cross
+        out.append((bx + t * ex, by + t * ey))
+    return out
 
 
 def _splitmix64(x: int) -> int:
