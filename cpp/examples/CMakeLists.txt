@@ -15,6 +15,15 @@ foreach(_example flight_loop metrology_example)
   set_tests_properties(uavtrack_example_${_example} PROPERTIES LABELS example)
 endforeach()
 
+# The C++ camera front end (cpp/examples/frontend), only where OpenCV is installed.
+find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs video)
+if(OpenCV_FOUND)
+  message(STATUS "uavtrack: OpenCV ${OpenCV_VERSION} found; building the front-end example")
+  add_subdirectory(frontend)
+else()
+  message(STATUS "uavtrack: OpenCV not found; the front-end example (cpp/examples/frontend) is not built")
+endif()
+
 # ---------------------------------------------------------------------------
 # consumer/ is an outside project. Two tests configure, build and run it:
 #   uavtrack_consumer_install       cmake --install this build into a fresh prefix, then
