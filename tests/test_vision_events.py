@@ -237,3 +237,16 @@ def test_detection_to_dict_is_json_friendly():
     d = vision.FrontEnd(expected_corners=4).process(vision.Renderer().render(f["position"], f["rpy"]), 0.0)
     text = json.dumps(d.to_dict())
     assert '"status": "acquired"' in text
+
+
+def test_draw_detection_marks_corners_and_status():
+    f = hover_frames(1)[0]
+    img = vision.Renderer().render(f["position"], f["rpy"])
+    d = vision.FrontEnd(expected_corners=4).process(img, 0.0)
+    truth = ut.observe(RECT, f["position"], f["rpy"]).px
+    out = vision.draw_detection(img, d, truth, scale=3)
+    assert out.shape == (360, 480, 3) and out.dtype == np.uint8
+    u, n = (d.features_px[0] * 3).astype(int)
+    assert tuple(out[n, u]) == (80, 200, 80)  # a filled green dot on the first measured corner
+    with pytest.raises(ValueError, match="scale"):
+        vision.draw_detection(img, d, scale=0)

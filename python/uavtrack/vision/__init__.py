@@ -14,6 +14,16 @@ except ImportError as exc:  # the core package works without OpenCV; only this s
     raise ImportError('uavtrack.vision needs OpenCV: pip install "uavtrack[vision]"') from exc
 
 from uavtrack.vision.frontend import Detection, FrontEnd, FrontEndParams, TrackStatus
+from uavtrack.vision.overlay import draw_detection
 from uavtrack.vision.render import Renderer, RenderParams, render
 
-__all__ = ["Detection", "FrontEnd", "FrontEndParams", "RenderParams", "Renderer", "TrackStatus", "render"]
+__all__ = [
+    "Detection",
+    "FrontEnd",
+    "FrontEndParams",
+    "RenderParams",
+    "Renderer",
+    "TrackStatus",
+    "draw_detection",
+    "render",
+]

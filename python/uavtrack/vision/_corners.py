@@ -85,13 +85,26 @@ def refine_polygon(
     L = np.sqrt((d * d).sum(axis=1))
     d /= np.maximum(L, 1e-9)[:, None]
     normal = np.stack([d[:, 1], -d[:, 0]], axis=1)  # outward for a positive signed area
-    # positions along each edge (N, m), keeping margin_px from the corners, and the profiles
+    # positions along each edge (N, m): margin_px from the corners, and only where the whole
+    # profile is inside the image (an edge running out of the frame is sampled on its visible part)
     a = np.minimum(margin_px, 0.25 * L)
-    s = a[:, None] + frac[None, :] * np.maximum(L - 2 * a, 0.0)[:, None]
+    s_lo, s_hi = a.copy(), L - a
+    for axis, size in ((0, W), (1, H)):
+        reach = search_px * np.abs(normal[:, axis])
+        lo, hi = reach - P[:, axis], size - 1 - reach - P[:, axis]  # bounds on s * d[axis]
+        da = d[:, axis]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t1, t2 = lo / da, hi / da
+        flat = np.abs(da) < 1e-12
+        s_lo = np.maximum(s_lo, np.where(flat, np.where(lo <= 0, -np.inf, np.inf), np.minimum(t1, t2)))
+        s_hi = np.minimum(s_hi, np.where(flat, np.where(hi >= 0, np.inf, -np.inf), np.maximum(t1, t2)))
+    seen = s_hi - s_lo  # visible length: all of a short edge, else at least 3 px
+    span = np.where((seen > 0) & (seen >= np.minimum(3.0, L - 2 * a - 1e-9)), seen, 0.0)
+    s = np.where(span > 0, s_lo, 0.0)[:, None] + frac[None, :] * span[:, None]
     base = P[:, None, :] + s[..., None] * d[:, None, :]  # (N, m, 2)
     pts = base[:, :, None, :] + offsets[None, None, :, None] * normal[:, None, None, :]  # (N, m, J, 2)
     ends = pts[:, :, [0, -1], :]  # a profile is a segment: inside the image iff both ends are
-    valid = ((ends >= 0) & (ends <= np.array([W - 1, H - 1]))).all(axis=(2, 3))
+    valid = ((ends >= 0) & (ends <= np.array([W - 1, H - 1]))).all(axis=(2, 3)) & (span > 0)[:, None]
     prof = cv2.remap(image, pts.reshape(1, -1, 2).astype(np.float32), None, cv2.INTER_LINEAR,
                      borderMode=cv2.BORDER_REPLICATE)
     prof = prof.reshape(N, samples, J).astype(np.float64)
