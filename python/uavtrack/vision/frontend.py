@@ -535,8 +535,11 @@ class FrontEnd:
         u, n = pts[:, 0] + 0.5, pts[:, 1] + 0.5
         return (u >= margin) & (u <= self.width - margin) & (n >= margin) & (n <= self.height - margin)
 
-    def _refine(self, imgf: np.ndarray, corners: np.ndarray, passes: int) -> EdgeFit:
+    def _refine(self, imgf: np.ndarray, corners: np.ndarray, passes: int, max_shift_px: float | None = None) -> EdgeFit:
+        """``passes`` rounds of edge fits from ``corners``; a corner may move ``max_shift_px``
+        (default ``max_corner_jump_px``) per round."""
         p = self.params
+        shift = p.max_corner_jump_px if max_shift_px is None else max_shift_px
         min_step = p.min_edge_step
         if math.isfinite(self._edge_step):
             min_step = max(min_step, p.edge_step_ratio * self._edge_step)
@@ -544,7 +547,7 @@ class FrontEnd:
         for _ in range(passes):
             fit = refine_polygon(
                 imgf, corners, self._polarity, search_px=p.edge_search_px, samples=p.edge_samples,
-                min_step=min_step, max_shift_px=p.max_corner_jump_px, border_px=p.border_margin_px,
+                min_step=min_step, max_shift_px=shift, border_px=p.border_margin_px,
             )
             corners = fit.corners
         assert fit is not None
@@ -599,7 +602,9 @@ class FrontEnd:
                     old = self._polarity
                     self._polarity = pol
                     try:
-                        fit = self._refine(imgf, poly, passes=2)
+                        # a polygon vertex of an obtuse corner can sit several px along the
+                        # edge from the true corner: let the first rounds move it further
+                        fit = self._refine(imgf, poly, passes=3, max_shift_px=3 * p.edge_search_px)
                     finally:
                         self._polarity = old
                     if not fit.corner_ok.all():

@@ -38,7 +38,7 @@ def draw_detection(image: np.ndarray, detection: Detection, truth_px: Any = None
 
     def pt(u: float, n: float) -> tuple[int, int]:
         # pixel (u, n) -> the enlarged image's OpenCV coordinates (pixel centres on integers)
-        return int(round((u * scale - 0.5) * (1 << shift))), int(round((n * scale - 0.5) * (1 << shift)))
+        return round((u * scale - 0.5) * (1 << shift)), round((n * scale - 0.5) * (1 << shift))
 
     colour = _STATUS_COLOURS.get(detection.status.value, (255, 255, 255))
     for (u, n), (fu, fn) in zip(detection.ground_features_px, detection.ground_flow_px):
@@ -47,7 +47,7 @@ def draw_detection(image: np.ndarray, detection: Detection, truth_px: Any = None
     if truth_px is not None:
         for u, n in np.asarray(truth_px, dtype=float).reshape(-1, 2):
             if np.isfinite(u) and np.isfinite(n):
-                cv2.drawMarker(out, (int(round(u * scale - 0.5)), int(round(n * scale - 0.5))), (255, 255, 255),
+                cv2.drawMarker(out, (round(u * scale - 0.5), round(n * scale - 0.5)), (255, 255, 255),
                                cv2.MARKER_CROSS, 4 * scale, 1)
     measured = detection.measured
     for k, ((u, n), (pu, pn)) in enumerate(zip(detection.features_px, detection.predicted_px)):
