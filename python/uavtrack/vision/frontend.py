@@ -96,8 +96,8 @@ class FrontEndParams:
     lk_window_px: int = 11
     """Lucas-Kanade window side (px, odd)."""
     lk_levels: int = 1
-    """Lucas-Kanade pyramid levels above the image (1: image motion up to about 13 px per frame;
-    each further level doubles it, at about 30 % more LK time)."""
+    """Lucas-Kanade pyramid levels above the image (1: ground tracks survive image motion up to
+    about 10 px per frame; each further level doubles it, at about 30 % more LK time)."""
     lk_max_error: float = 12.0
     """Largest LK patch error (mean absolute grey-level difference) of a kept track, or 4 times
     the frame's median error if that is larger (an illumination change raises them all)."""
