@@ -343,3 +343,12 @@ def test_detection_feeds_the_controller():
             np.testing.assert_allclose(out["delta_xi"][:2], truth["pos"][:2], atol=0.01)
             np.testing.assert_allclose(out["delta_v"][:2], [0.1, 0.0], atol=0.25)
     assert out is not None
+
+
+def test_render_function_is_a_one_shot_renderer():
+    pose = (np.array([0.1, 0.0, -2.0]), np.array([0.02, 0.03, 0.1]))
+    a = vision.render(*pose, (0.05, 0.0, 0.0), 0.3, target_points=TARGETS["irregular"], noise_std=1.0, exposure=0.8)
+    b = vision.Renderer(target_points=TARGETS["irregular"], noise_std=1.0).render(*pose, (0.05, 0.0, 0.0), 0.3,
+                                                                                  exposure=0.8)
+    assert np.array_equal(a, b)
+    assert vision.render(*pose, camera=ut.Camera(width_px=64, height_px=48, u0_px=32, n0_px=24)).shape == (48, 64)

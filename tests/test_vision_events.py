@@ -250,3 +250,16 @@ def test_draw_detection_marks_corners_and_status():
     assert tuple(out[n, u]) == (80, 200, 80)  # a filled green dot on the first measured corner
     with pytest.raises(ValueError, match="scale"):
         vision.draw_detection(img, d, scale=0)
+
+
+def test_a_long_loss_gives_up_the_rows_and_reports_the_new_identity():
+    frames = hover_frames(12)
+    for k in range(2, 9):
+        frames[k]["hide_target"] = True
+    dets, _ = run(frames, fe=vision.FrontEnd(expected_corners=4, max_lost_frames=3))
+    statuses = [d.status.value for d in dets]
+    assert statuses[:2] == ["acquired", "ok"]
+    assert all(s == "lost" for s in statuses[2:9])
+    assert all(d.features_px.shape == (0, 2) for d in dets[6:9])  # rows given up after 3 frames
+    assert statuses[9] == "reacquired" and "identity_reset" in dets[9].events
+    assert statuses[10:] == ["ok", "ok"]

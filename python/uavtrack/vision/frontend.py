@@ -419,6 +419,8 @@ class FrontEnd:
             events.append("detection")
             cand = self._detect(gray, imgf, None if self._ever else self.params.roi_px)
             if cand is not None:
+                if self._ever:
+                    events.append("identity_reset")  # the rows were given up: they start anew
                 corners = _canonical(cand.corners)
                 order = _order_of(cand.corners, corners)
                 fit = _reorder(cand.fit, order)
