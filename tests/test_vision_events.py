@@ -263,3 +263,33 @@ def test_a_long_loss_gives_up_the_rows_and_reports_the_new_identity():
     assert all(d.features_px.shape == (0, 2) for d in dets[6:9])  # rows given up after 3 frames
     assert statuses[9] == "reacquired" and "identity_reset" in dets[9].events
     assert statuses[10:] == ["ok", "ok"]
+
+
+def test_following_a_moving_target_keeps_the_rows_and_never_degrades_in_view():
+    """3 s of a vehicle following a target on a circle with a lag and some wobble: while the
+    whole target is in view the status is ok, the rows never change corners, and corners stay
+    accurate; near the border it goes partial and comes back."""
+    pts = np.array(ut.IRREGULAR)
+    renderer = vision.Renderer(target_points=pts)
+    fe = vision.FrontEnd(expected_corners=len(pts))
+    shift0, statuses, worst = None, set(), 0.0
+    for k in range(300):
+        t = 0.01 * k
+        w = 0.2  # 0.4 m/s on a 2 m circle
+        target = np.array([2 * math.sin(w * t), 2 * (1 - math.cos(w * t)), 0.0])
+        lag = np.array([2 * math.sin(w * (t - 0.5)), 2 * (1 - math.cos(w * (t - 0.5))), 0.0])
+        position = lag + [0.08 * math.sin(1.7 * t), 0.06 * math.cos(1.3 * t), -1.7 - 0.1 * math.sin(0.4 * t)]
+        rpy = np.array([0.08 * math.sin(2.1 * t), 0.07 * math.cos(1.9 * t), 0.2 + 0.3 * math.sin(0.1 * t)])
+        d = fe.process(renderer.render(position, rpy, target, t), t)
+        truth = ut.observe(pts + target, position, rpy).px
+        statuses.add(d.status.value)
+        if np.all((truth > 5) & (truth < [155, 115])) and k > 0:
+            assert d.status == "ok", (k, d.status, d.lost)
+        rows = nearest_rows(d.features_px, truth)
+        shift = (rows - np.arange(len(pts)))[d.measured] % len(pts)
+        shift0 = shift[0] if shift0 is None and len(shift) else shift0
+        assert np.all(shift == shift0)
+        if d.measured.any():
+            worst = max(worst, corner_error(d, truth).max())
+    assert worst < 1.0
+    assert "ok" in statuses

@@ -396,8 +396,10 @@ class FrontEnd:
             if not measured.all():
                 # corners seen in the image but not found: after a few such frames (or none
                 # measured at all), try a full detection that keeps the rows
-                inside = self._inside(corners, p.border_margin_px)
-                self._not_found_frames = self._not_found_frames + 1 if np.any(~measured & inside) else 0
+                # (only while the whole polygon is in view: a detection needs all its corners)
+                measurable = self._inside(corners, p.border_margin_px + p.edge_search_px)
+                hidden = np.any(~measured) and bool(measurable.all())
+                self._not_found_frames = self._not_found_frames + 1 if hidden else 0
                 if not measured.any() or self._not_found_frames > p.redetect_after_frames:
                     events.append("detection")
                     cand = self._detect(gray, imgf, None)
@@ -654,6 +656,9 @@ class FrontEnd:
         if len(found) != len(rows):
             return None
         ok = np.isfinite(rows).all(axis=1)
+        reliable = ok & self._measured if len(self._measured) == len(rows) else ok
+        if reliable.sum() >= 2:  # rows measured in the last frame are where their corners were
+            ok = reliable
         if not ok.any():
             return None
         n = len(found)
