@@ -77,8 +77,11 @@ class RenderParams:
     """Motion blur: the frame integrates the scene over this time centred on t (s), >= 0."""
     max_blur_samples: int = 16
     """Most sub-frames averaged for motion blur (one per half pixel of image motion)."""
+    antialias: str = "exact"
+    """Anti-aliasing of the target outline: "exact" (each pixel's covered area, from its distance
+    to the edges; convex targets, else "supersample") or "supersample"."""
     supersample: int = 4
-    """Anti-aliasing of the target outline: sub-pixels per pixel side (1 = none), 1-16."""
+    """Sub-pixels per pixel side of ``antialias="supersample"`` (1 = none), 1-16."""
     mipmap: bool = True
     """Anti-aliasing of the textures by mip levels (False: always the finest level)."""
     sky: float = 200.0
@@ -110,6 +113,7 @@ class RenderParams:
              and 2 <= self.max_blur_samples <= 256, "an integer in [2, 256]"),
             ("supersample", isinstance(self.supersample, (int, np.integer)) and 1 <= self.supersample <= 16,
              "an integer in [1, 16]"),
+            ("antialias", self.antialias in ("exact", "supersample"), '"exact" or "supersample"'),
         ]
         for name in ("ground_mean", "target_contrast", "sky"):
             checks.append((name, _finite(getattr(self, name)), "finite"))
@@ -181,6 +185,7 @@ class Renderer:
         if not np.all(np.isfinite(pts)) or np.any(np.abs(pts[:, 2]) > 1e-9):
             raise ValueError("target_points must be finite points on the ground plane z = 0")
         self.target_points = pts
+        self._convex = _is_convex(pts[:, :2])
         p = self.params
         f = float(self.camera.focal_px)
         self._K = np.array([[f, 0.0, self.camera.u0_px], [0.0, f, self.camera.n0_px], [0.0, 0.0, 1.0]])
@@ -395,17 +400,10 @@ class Renderer:
         if x1 <= x0 or y1 <= y0:
             return
         w, h = x1 - x0, y1 - y0
-        s = int(p.supersample)
-        # coverage: the polygon in sub-pixels whose centres are at ((j + 0.5)/s, (i + 0.5)/s) of the ROI
-        sub = _inset_for_fill([((u - x0) * s - 0.5, (n - y0) * s - 0.5) for u, n in zip(us, ns)])
-        canvas = np.zeros((h * s, w * s), np.uint8)
-        cv2.fillPoly(canvas, [np.array([(round(x * 256), round(y * 256)) for x, y in sub], np.int32)], 255,
-                     lineType=cv2.LINE_8, shift=8)
-        if s > 1:  # the mean of s x s sub-pixels (uint8: exact to 1/255 of a pixel's coverage)
-            canvas = cv2.resize(canvas, (w, h), interpolation=cv2.INTER_AREA)
-        cover = canvas.astype(np.float32)
-        cover *= np.float32(1.0 / 255.0)
-        # target texture: OpenCV ROI pixel -> target-local ground point -> texel
+        if self._convex and p.antialias == "exact":
+            cover = _convex_coverage([(u - x0, n - y0) for u, n in zip(us, ns)], w, h)
+        else:
+            cover = _supersampled_coverage([(u - x0, n - y0) for u, n in zip(us, ns)], w, h, int(p.supersample))
         # ROI pixel -> target-local ground point (x - x_t, y - y_t) -> texel
         local = P2G.copy()
         local[:, 2] += x0 * local[:, 0] + y0 * local[:, 1]
@@ -421,6 +419,72 @@ class Renderer:
 
 
 _MASK64 = (1 << 64) - 1
+
+
+def _is_convex(poly: np.ndarray) -> bool:
+    """Whether the polygon's vertices turn one way only (a convex polygon, either orientation)."""
+    d = np.roll(poly, -1, axis=0) - poly
+    cross = d[:, 0] * np.roll(d[:, 1], -1) - d[:, 1] * np.roll(d[:, 0], -1)
+    return bool(np.all(cross > 0) or np.all(cross < 0))
+
+
+def _convex_coverage(poly: list, w: int, h: int) -> np.ndarray:
+    """Covered fraction of each pixel of a w x h region by a convex polygon (list of (u, n) in
+    the region's pixel coordinates: pixel (row, col) is the square [col, col+1) x [row, row+1)).
+
+    A pixel cut by one edge gets the exact area of the unit square on the inner side of the edge's
+    line: with d the signed distance of its centre from the line (inside positive) and
+    (a, b) = (|cos|, |sin|) of the line's normal sorted a >= b, the square projects onto the
+    normal as the convolution of two boxes of widths a and b, so the covered area is
+    [Q(d + h1) - Q(d + h0) - Q(d - h0) + Q(d - h1)] / (a b), Q(x) = max(x, 0)^2 / 2,
+    h1 = (a + b)/2, h0 = (a - b)/2 (1/2 + d/a clamped to [0, 1] when b = 0). It is computed only
+    in the band |d| < h1; the polygon's coverage is the product over its edges (exact away from
+    the corners; within a pixel of a corner, the product of the two edges' coverages).
+    """
+    n_pts = len(poly)
+    area2 = sum(poly[k][0] * poly[(k + 1) % n_pts][1] - poly[(k + 1) % n_pts][0] * poly[k][1] for k in range(n_pts))
+    sign = 1.0 if area2 > 0 else -1.0
+    cu = np.arange(w, dtype=np.float32) + np.float32(0.5)
+    cn = np.arange(h, dtype=np.float32) + np.float32(0.5)
+    cover = np.ones((h, w), np.float32)
+    for k in range(n_pts):
+        (x0, y0), (x1, y1) = poly[k], poly[(k + 1) % n_pts]
+        dx, dy = x1 - x0, y1 - y0
+        length = math.hypot(dx, dy)
+        if length < 1e-9:
+            continue
+        nu, nn = -sign * dy / length, sign * dx / length  # inward unit normal
+        # signed distance of each pixel centre, positive inside: separable in u and n
+        dist = ((cn - np.float32(y0)) * np.float32(nn))[:, None] + ((cu - np.float32(x0)) * np.float32(nu))[None, :]
+        a, b = max(abs(nu), abs(nn)), min(abs(nu), abs(nn))
+        h0, h1 = 0.5 * (a - b), 0.5 * (a + b)
+        c = (dist > 0).astype(np.float32)  # outside the band: wholly in or out
+        flat = dist.ravel()
+        idx = np.flatnonzero(np.abs(flat) < h1)
+        dd = flat[idx].astype(np.float64)
+        if b > 1e-6:
+            def q(x: np.ndarray) -> np.ndarray:
+                return np.square(np.maximum(x, 0.0))
+            vals = (q(dd + h1) - q(dd + h0) - q(dd - h0) + q(dd - h1)) / (2.0 * a * b)
+        else:
+            vals = np.clip(0.5 + dd / a, 0.0, 1.0)
+        c.ravel()[idx] = vals
+        cover *= c
+    return cover
+
+
+def _supersampled_coverage(poly: list, w: int, h: int, s: int) -> np.ndarray:
+    """Covered fraction of each pixel of a w x h region by any polygon: ``cv2.fillPoly`` at
+    s x s sub-pixels per pixel (corrected for the outline it adds), area-averaged."""
+    sub = _inset_for_fill([(u * s - 0.5, n * s - 0.5) for u, n in poly])
+    canvas = np.zeros((h * s, w * s), np.uint8)
+    cv2.fillPoly(canvas, [np.array([(round(x * 256), round(y * 256)) for x, y in sub], np.int32)], 255,
+                 lineType=cv2.LINE_8, shift=8)
+    if s > 1:  # the mean of s x s sub-pixels (uint8: exact to 1/255 of a pixel's coverage)
+        canvas = cv2.resize(canvas, (w, h), interpolation=cv2.INTER_AREA)
+    cover = canvas.astype(np.float32)
+    cover *= np.float32(1.0 / 255.0)
+    return cover
 
 
 def _inset_for_fill(poly: list) -> list:
