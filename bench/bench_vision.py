@@ -115,6 +115,17 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{r['scene']:20s} {label:22s} {w['median']:9.0f} us {w['p90']:6.0f} us {c['median']:8.0f} us  {verdict}")
         print(f"{r['scene']:20s} {'first frame (detect)':22s} {r['first_frame_detection_us']:9.0f} us"
               f"   statuses {r['statuses']}")
+    # The rendered closed loop: a whole run through Simulator + renderer + front end.
+    import time
+
+    duration = 10.0 if args.quick else 60.0
+    scenario = ut.presets.hover_real(duration_s=duration, camera_model="rendered")
+    start = time.perf_counter()
+    run = ut.simulate(scenario)
+    wall = time.perf_counter() - start
+    limit = 10.0 * duration / 60.0
+    print(f"{'hover-real rendered':20s} {f'{duration:.0f} s closed loop':22s} {wall:9.2f} s"
+          f"   target <= {limit:.1f} s: {'met' if wall <= limit else 'NOT met'} (status {run.status})")
     if args.json:
         from uavtrack._io import atomic_open
 

@@ -42,6 +42,7 @@ EXTRAS = {
     "distributed": "campaign",
     "tomli": "campaign",
     "cv2": "vision",
+    "cv2": "vision",
     "pymavlink": "mavlink",
 }
 """Optional modules -> the extra of ``pip install 'uavtrack[extra]'`` that brings them."""
@@ -51,6 +52,7 @@ FLAG_FIELDS = {
     "seed": "--seed",
     "controller": "--controller",
     "switching": "--switching",
+    "camera_model": "--camera",
 }
 """Scenario fields that ``uavtrack run`` sets through a flag of their own."""
 
@@ -294,6 +296,13 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("scenario", metavar="SCENARIO", help=f"one of: {', '.join(presets.PRESETS)}")
     run.add_argument("--controller", choices=("gs-pd", "pd"), default=None, help="default: gs-pd")
+    run.add_argument(
+        "--camera",
+        choices=("ideal", "rendered"),
+        default=None,
+        help="ideal: exact projections with noise (default); rendered: rendered frames through the "
+        "marker-free front end (needs uavtrack[vision])",
+    )
     run.add_argument("--switching", choices=("vector", "axis"), default=None, help="default: vector")
     run.add_argument("--duration", type=float, default=None, metavar="S", help="simulated seconds")
     run.add_argument("--seed", type=int, default=None, metavar="N", help="noise seed")
@@ -371,6 +380,8 @@ def _parser() -> argparse.ArgumentParser:
 def _cmd_run(args: argparse.Namespace) -> int:
     scenario = _scenario(args)
     # Everything that can be checked is checked before the simulation.
+    if scenario.camera_model == "rendered":
+        _require_module("cv2", "--camera rendered")
     if args.animate is not None:
         check_output_file(args.animate, "--animate")
         if Path(args.animate).suffix.lower() not in (".gif", ".mp4"):

@@ -45,6 +45,7 @@ IRREGULAR: tuple[Vector3, ...] = (
 """The paper's irregular six-point target (Fig. 11), metres."""
 
 CONTROLLERS = ("gs-pd", "pd")
+CAMERA_MODELS = ("ideal", "rendered")
 ROBUST_LOOPS = ("both", "position", "attitude")
 
 PAPER_PIXEL_STD_PX = 0.5**0.5
@@ -75,6 +76,12 @@ _SELECTION: tuple[tuple[str, Any, str], ...] = (
     ("name", "hover", "a label for the run (presets set it)"),
     ("controller", "gs-pd", "'gs-pd' (gain-switching PD) or 'pd' (traditional PD: no robust term)"),
     ("robust_loops", "both", "GS-PD only: which loops carry the robust term: 'both', 'position' or 'attitude'"),
+    (
+        "camera_model",
+        "ideal",
+        "'ideal' (exact projections with the noise model, in the core) or 'rendered' (rendered frames "
+        "through the marker-free front end, uavtrack.vision; needs the vision extra)",
+    ),
 )
 
 
@@ -130,6 +137,10 @@ class _ScenarioMethods:
         if self.controller not in CONTROLLERS:  # type: ignore[attr-defined]
             raise ValueError(
                 f"controller must be one of {', '.join(map(repr, CONTROLLERS))}, got {self.controller!r}"  # type: ignore[attr-defined]
+            )
+        if self.camera_model not in CAMERA_MODELS:  # type: ignore[attr-defined]
+            raise ValueError(
+                f"camera_model must be one of {', '.join(map(repr, CAMERA_MODELS))}, got {self.camera_model!r}"  # type: ignore[attr-defined]
             )
         if self.robust_loops not in ROBUST_LOOPS:  # type: ignore[attr-defined]
             raise ValueError(

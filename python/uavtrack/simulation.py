@@ -57,6 +57,8 @@ def _result_docstring() -> str:
         '    status: "ok" or how the run ended ("target_lost", "ground_contact", "diverged", ...).',
         "    message: a human-readable status with the time it happened.",
         "    scenario: the scenario that produced it.",
+        "    extra: what a run outside the core adds (a rendered run: the true corner pixels and the",
+        "        front end's corner and flow errors, see uavtrack.vision.closed_loop).",
         "Measured quantities are held between camera frames (sample-and-hold at the camera rate).",
     ]
     return "\n".join(lines)
@@ -117,6 +119,7 @@ SimulationResult = dataclasses.make_dataclass(
         ("status", str, dataclasses.field(default="ok")),
         ("message", str, dataclasses.field(default="ok")),
         ("scenario", Any, dataclasses.field(default=None)),
+        ("extra", dict, dataclasses.field(default_factory=dict)),
     ],
     bases=(_ResultMethods,),
     frozen=True,
@@ -168,6 +171,10 @@ def simulate(scenario: Scenario, outputs: Sequence[str] | None = None) -> Simula
     stops it within about 20 ms). ``outputs`` names the time series to record (default: all)."""
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario must be a uavtrack.Scenario, got {type(scenario).__name__}")
+    if scenario.camera_model == "rendered":  # frames through the renderer and the front end
+        from uavtrack.vision.closed_loop import simulate_rendered  # needs the vision extra
+
+        return simulate_rendered(scenario)
     raw = _core.simulate(scenario.to_config(), 0, None if outputs is None else list(outputs))
     return SimulationResult._from_core(raw, scenario)
 
