@@ -93,8 +93,10 @@ def main(argv: list[str] | None = None) -> int:
 
     frames = 100 if args.quick else max(10, args.frames)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
-    print(f"uavtrack.vision frame cost, 160 x 120, {frames} frames per scene "
-          f"(OpenCV {cv2.__version__}, {cv2.getNumThreads()} threads; load average {load:.1f} on {os.cpu_count()} CPUs)")
+    print(
+        f"uavtrack.vision frame cost, 160 x 120, {frames} frames per scene "
+        f"(OpenCV {cv2.__version__}, {cv2.getNumThreads()} threads; load average {load:.1f} on {os.cpu_count()} CPUs)"
+    )
     results = [
         _measure(vision, "rectangle at 1.7 m", frames, 1.7, np.array(ut.RECTANGLE)),
         _measure(vision, "irregular at 6 m", frames, 6.0, np.array(ut.IRREGULAR)),
@@ -112,9 +114,13 @@ def main(argv: list[str] | None = None) -> int:
             verdict = ""
             if target:
                 verdict = f"{target}: {'met' if w['median'] <= TARGET_US else 'NOT met'}"
-            print(f"{r['scene']:20s} {label:22s} {w['median']:9.0f} us {w['p90']:6.0f} us {c['median']:8.0f} us  {verdict}")
-        print(f"{r['scene']:20s} {'first frame (detect)':22s} {r['first_frame_detection_us']:9.0f} us"
-              f"   statuses {r['statuses']}")
+            print(
+                f"{r['scene']:20s} {label:22s} {w['median']:9.0f} us {w['p90']:6.0f} us {c['median']:8.0f} us  {verdict}"
+            )
+        print(
+            f"{r['scene']:20s} {'first frame (detect)':22s} {r['first_frame_detection_us']:9.0f} us"
+            f"   statuses {r['statuses']}"
+        )
     # The rendered closed loop: a whole run through Simulator + renderer + front end.
     import time
 
@@ -124,8 +130,10 @@ def main(argv: list[str] | None = None) -> int:
     run = ut.simulate(scenario)
     wall = time.perf_counter() - start
     limit = 10.0 * duration / 60.0
-    print(f"{'hover-real rendered':20s} {f'{duration:.0f} s closed loop':22s} {wall:9.2f} s"
-          f"   target <= {limit:.1f} s: {'met' if wall <= limit else 'NOT met'} (status {run.status})")
+    print(
+        f"{'hover-real rendered':20s} {f'{duration:.0f} s closed loop':22s} {wall:9.2f} s"
+        f"   target <= {limit:.1f} s: {'met' if wall <= limit else 'NOT met'} (status {run.status})"
+    )
     if args.json:
         from uavtrack._io import atomic_open
 

@@ -28,7 +28,11 @@ def test_table2_starts_with_a_real_camera_converge_without_losing_the_target(sta
 
 def test_without_keep_in_view_the_same_vehicle_loses_the_target():
     lost = [
-        _lost(ut.simulate(presets.hover_real(initial_position=s, controller=c, duration_s=40, keep_in_view=False)))
+        _lost(
+            ut.simulate(
+                presets.hover_real(initial_position=s, controller=c, duration_s=40, keep_in_view=False)
+            )
+        )
         for s in presets.TABLE2_INITIAL_POSITIONS
         for c in ("gs-pd", "pd")
     ]

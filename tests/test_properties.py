@@ -1053,6 +1053,7 @@ CHOICES = {
     "target_path": ["static", "circle", "s", "line", "constant", "escape"],
     "controller": ["gs-pd", "pd"],
     "robust_loops": ["both", "position", "attitude"],
+    "camera_model": ["ideal"],  # "rendered" runs Python per frame: tests/test_vision_closed_loop.py
 }
 RATE_FIELDS = {"plant_rate_hz", "attitude_rate_hz", "camera_rate_hz", "record_rate_hz"}
 # Values for the rates that keep a run short (at most 2 kHz plant rate) plus invalid ones.

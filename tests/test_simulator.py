@@ -50,8 +50,13 @@ def test_frames_from_outside_drive_the_controller():
     points = np.asarray(scenario.target_points)
     while sim.advance():
         x = sim.state
-        m = ut.observe(points + sim.target["offset"], x["position"], x["attitude"], velocity=x["velocity"],
-                       body_rates=x["body_rates"])
+        m = ut.observe(
+            points + sim.target["offset"],
+            x["position"],
+            x["attitude"],
+            velocity=x["velocity"],
+            body_rates=x["body_rates"],
+        )
         sim.submit(m.px, m.px_rate, x["attitude"], x["body_rates"], -x["position"][2])
     r = sim.result()
     assert r.status == "ok"
@@ -85,13 +90,33 @@ def test_python_defaults_are_the_cores_and_the_papers():
         if key not in ("robust_position", "robust_attitude"):
             assert getattr(s, key) == info.default, key
     paper = {
-        "k_P": 1.0, "k_D": 1.44, "k_eps": 0.3, "epsilon": 0.1, "K_P": (1.2, 1.2, 1.3), "K_D": (1.5, 1.5, 1.6),
-        "K_eps_N": (0.63, 0.63, 1.05), "k_P_att": 8.0, "k_D_att": 4.0, "k_eps_att": 1.0, "epsilon_att": 0.3,
-        "K_P_att": (10.0, 10.0, 10.0), "K_D_att": (5.0, 5.0, 5.0), "nominal_mass_kg": 2.1,
-        "nominal_inertia_kgm2": (0.0081, 0.0081, 0.0142), "inertia_kgm2": (0.0096, 0.0098, 0.016),
-        "focal_px": 213.0, "width_px": 160.0, "height_px": 120.0, "u0_px": 80.0, "n0_px": 60.0,
-        "initial_position": (1.0, 0.8, -4.0), "initial_attitude": (0.0, 0.0, 0.2), "yaw_setpoint_rad": 0.2,
-        "r_opt_px": 40.0, "sigma": 1.0, "mass_kg": 2.245,
+        "k_P": 1.0,
+        "k_D": 1.44,
+        "k_eps": 0.3,
+        "epsilon": 0.1,
+        "K_P": (1.2, 1.2, 1.3),
+        "K_D": (1.5, 1.5, 1.6),
+        "K_eps_N": (0.63, 0.63, 1.05),
+        "k_P_att": 8.0,
+        "k_D_att": 4.0,
+        "k_eps_att": 1.0,
+        "epsilon_att": 0.3,
+        "K_P_att": (10.0, 10.0, 10.0),
+        "K_D_att": (5.0, 5.0, 5.0),
+        "nominal_mass_kg": 2.1,
+        "nominal_inertia_kgm2": (0.0081, 0.0081, 0.0142),
+        "inertia_kgm2": (0.0096, 0.0098, 0.016),
+        "focal_px": 213.0,
+        "width_px": 160.0,
+        "height_px": 120.0,
+        "u0_px": 80.0,
+        "n0_px": 60.0,
+        "initial_position": (1.0, 0.8, -4.0),
+        "initial_attitude": (0.0, 0.0, 0.2),
+        "yaw_setpoint_rad": 0.2,
+        "r_opt_px": 40.0,
+        "sigma": 1.0,
+        "mass_kg": 2.245,
     }
     assert s.target_points == ((0.2, 0.25, 0.0), (-0.2, 0.25, 0.0), (-0.2, -0.25, 0.0), (0.2, -0.25, 0.0))
     for key, value in paper.items():
@@ -140,7 +165,9 @@ def test_streams_beyond_2_60_are_refused_not_aliased():
 
 
 def test_memory_a_run_needs_is_checked_before_it_starts():
-    with pytest.raises(ValueError, match=r"duration_s must be such that the recording .* record_memory_limit_mb"):
+    with pytest.raises(
+        ValueError, match=r"duration_s must be such that the recording .* record_memory_limit_mb"
+    ):
         presets.hover(duration_s=5e5)
     s = presets.hover(duration_s=60)
     assert 2e6 < s.estimated_memory_bytes() < 5e6  # about 3.7 MB per simulated minute at 100 Hz

@@ -32,8 +32,12 @@ def pose_above(h, tilt_deg, azimuth, yaw, offset=(0.0, 0.0)):
 
 
 def inside_image(px, margin=2.0, w=160, h=120):
-    return bool(np.all(px[:, 0] > margin) and np.all(px[:, 0] < w - margin)
-                and np.all(px[:, 1] > margin) and np.all(px[:, 1] < h - margin))
+    return bool(
+        np.all(px[:, 0] > margin)
+        and np.all(px[:, 0] < w - margin)
+        and np.all(px[:, 1] > margin)
+        and np.all(px[:, 1] < h - margin)
+    )
 
 
 def match_rows(measured, truth):
@@ -75,7 +79,10 @@ def test_rendered_corners_are_uavtracks_projection(name):
         offset = np.array([rng.uniform(-1, 1), rng.uniform(-1, 1), 0.0])
         truth = ut.observe(pts + offset, position, rpy, camera=cam).px
         np.testing.assert_allclose(renderer.target_corners_px(position, rpy, offset), truth, atol=1e-9)
-        hom = np.column_stack([pts[:, :2] + offset[:2], np.ones(len(pts))]) @ renderer.ground_to_pixel(position, rpy).T
+        hom = (
+            np.column_stack([pts[:, :2] + offset[:2], np.ones(len(pts))])
+            @ renderer.ground_to_pixel(position, rpy).T
+        )
         np.testing.assert_allclose(hom[:, :2] / hom[:, 2:], truth, atol=1e-9)
 
 
@@ -92,12 +99,19 @@ def test_rendered_target_covers_the_projected_polygon(name):
     """Pixel (row, col) is centred on (u, n) = (col + 0.5, row + 0.5): the rendered coverage
     has the area and centroid of the projected polygon (uniform textures, no noise)."""
     pts = TARGETS[name]
-    renderer = vision.Renderer(target_points=pts, ground_std=0, target_texture_std=0, noise_std=0, supersample=8)
+    renderer = vision.Renderer(
+        target_points=pts, ground_std=0, target_texture_std=0, noise_std=0, supersample=8
+    )
     rng = np.random.default_rng(5)
     done = 0
     while done < 8:
-        position, rpy = pose_above(rng.uniform(1.5, 5), rng.uniform(0, 25), rng.uniform(0, 6.3),
-                                   rng.uniform(-3, 3), rng.uniform(-0.1, 0.1, 2))
+        position, rpy = pose_above(
+            rng.uniform(1.5, 5),
+            rng.uniform(0, 25),
+            rng.uniform(0, 6.3),
+            rng.uniform(-3, 3),
+            rng.uniform(-0.1, 0.1, 2),
+        )
         truth = ut.observe(pts, position, rpy).px
         if not inside_image(truth):
             continue
@@ -106,8 +120,9 @@ def test_rendered_target_covers_the_projected_polygon(name):
         n, u = np.mgrid[0:120, 0:160] + 0.5
         area, centroid = polygon_area_centroid(truth)
         assert abs(cover.sum() - area) < 0.01 * area
-        np.testing.assert_allclose([(cover * u).sum() / cover.sum(), (cover * n).sum() / cover.sum()], centroid,
-                                   atol=0.06)
+        np.testing.assert_allclose(
+            [(cover * u).sum() / cover.sum(), (cover * n).sum() / cover.sum()], centroid, atol=0.06
+        )
 
 
 def test_ground_texture_moves_with_the_ground():
@@ -118,7 +133,12 @@ def test_ground_texture_moves_with_the_ground():
     a = renderer.render(p0, r0, hide_target=True).astype(np.float32)
     b = renderer.render(p1, r1, hide_target=True).astype(np.float32)
     shift = np.array([[1, 0, 0.5], [0, 1, 0.5], [0, 0, 1.0]])  # OpenCV pixel -> (u, n)
-    G = np.linalg.inv(shift) @ renderer.ground_to_pixel(p1, r1) @ np.linalg.inv(renderer.ground_to_pixel(p0, r0)) @ shift
+    G = (
+        np.linalg.inv(shift)
+        @ renderer.ground_to_pixel(p1, r1)
+        @ np.linalg.inv(renderer.ground_to_pixel(p0, r0))
+        @ shift
+    )
     warped = cv2.warpPerspective(a, G, (160, 120), flags=cv2.INTER_LINEAR, borderValue=-1)
     ok = warped >= 0
     ok[:4], ok[-4:], ok[:, :4], ok[:, -4:] = False, False, False, False
@@ -244,8 +264,18 @@ def test_corner_error_below_half_a_pixel_rms(name):
 
 
 # --- front end: optic flow and velocity over ground -------------------------------------------
-def flight(pts, frames, velocity, euler_rates, position0, rpy0, target_velocity=(0.0, 0.0, 0.0), dt=0.01,
-           fe_options=None, **render_options):
+def flight(
+    pts,
+    frames,
+    velocity,
+    euler_rates,
+    position0,
+    rpy0,
+    target_velocity=(0.0, 0.0, 0.0),
+    dt=0.01,
+    fe_options=None,
+    **render_options,
+):
     """A constant-velocity, constant-Euler-rate flight: yields (detection, truth dict) per frame."""
     renderer = vision.Renderer(target_points=pts, **render_options)
     fe = vision.FrontEnd(expected_corners=len(pts), **(fe_options or {}))
@@ -257,11 +287,26 @@ def flight(pts, frames, velocity, euler_rates, position0, rpy0, target_velocity=
         d = fe.process(renderer.render(pos, rpy, off, t), t)
         tm = t - dt / 2  # the flow is the mean rate over the interval: compare at its middle
         pm, rm = position0 + v * tm, rpy0 + w * tm
-        mid = ut.observe(pts + vt * tm, pm, rm, v, ut.body_rates_from_euler_rates(rm, w),
-                         np.tile(vt, (len(pts), 1)))
+        mid = ut.observe(
+            pts + vt * tm, pm, rm, v, ut.body_rates_from_euler_rates(rm, w), np.tile(vt, (len(pts), 1))
+        )
         now = ut.observe(pts + off, pos, rpy, v, omega, np.tile(vt, (len(pts), 1)))
-        yield d, {"t": t, "pos": pos, "rpy": rpy, "omega": omega, "mid": mid, "now": now, "renderer": renderer,
-                  "pm": pm, "rm": rm, "w": w, "v": v}
+        yield (
+            d,
+            {
+                "t": t,
+                "pos": pos,
+                "rpy": rpy,
+                "omega": omega,
+                "mid": mid,
+                "now": now,
+                "renderer": renderer,
+                "pm": pm,
+                "rm": rm,
+                "w": w,
+                "v": v,
+            },
+        )
 
 
 @pytest.mark.parametrize("corner_flow", ["difference", "lk"])
@@ -269,7 +314,9 @@ def test_flow_error_is_bounded(corner_flow):
     pts = TARGETS["rectangle"]
     p0, r0 = pose_above(2.0, 8.0, 0.5, 0.2)
     corner_err, ground_err = [], []
-    for d, truth in flight(pts, 30, (0.3, -0.2, 0.05), (0.1, -0.1, 0.2), p0, r0, fe_options={"corner_flow": corner_flow}):
+    for d, truth in flight(
+        pts, 30, (0.3, -0.2, 0.05), (0.1, -0.1, 0.2), p0, r0, fe_options={"corner_flow": corner_flow}
+    ):
         if truth["t"] == 0:
             continue
         j = match_rows(d.features_px, truth["now"].px)
@@ -278,17 +325,26 @@ def test_flow_error_is_bounded(corner_flow):
         # ground features: their ground points (exact homography at t), their rates mid-interval
         gpx = d.ground_features_px
         if len(gpx):
-            hom = np.column_stack([gpx, np.ones(len(gpx))]) @ np.linalg.inv(
-                truth["renderer"].ground_to_pixel(truth["pos"], truth["rpy"])).T
+            hom = (
+                np.column_stack([gpx, np.ones(len(gpx))])
+                @ np.linalg.inv(truth["renderer"].ground_to_pixel(truth["pos"], truth["rpy"])).T
+            )
             P = np.column_stack([hom[:, :2] / hom[:, 2:], np.zeros(len(gpx))])
-            rate = ut.observe(P, truth["pm"], truth["rm"], truth["v"],
-                              ut.body_rates_from_euler_rates(truth["rm"], truth["w"])).px_rate
+            rate = ut.observe(
+                P,
+                truth["pm"],
+                truth["rm"],
+                truth["v"],
+                ut.body_rates_from_euler_rates(truth["rm"], truth["w"]),
+            ).px_rate
             ground_err.append(d.ground_flow_px - rate)
     c, g = np.vstack(corner_err), np.vstack(ground_err)
     assert len(c) > 80 and len(g) > 300
     c_rms, g_rms = np.sqrt(np.mean(np.sum(c**2, axis=1))), np.sqrt(np.mean(np.sum(g**2, axis=1)))
-    print(f"\nflow RMS error at 100 Hz, 2 m, noise 2 grey levels: corners ({corner_flow}) {c_rms:.1f} px/s, "
-          f"ground {g_rms:.1f} px/s")
+    print(
+        f"\nflow RMS error at 100 Hz, 2 m, noise 2 grey levels: corners ({corner_flow}) {c_rms:.1f} px/s, "
+        f"ground {g_rms:.1f} px/s"
+    )
     assert c_rms < 25.0
     assert g_rms < 12.0
 
@@ -305,8 +361,9 @@ def test_ground_features_give_the_velocity_over_ground(h):
         if len(d.ground_features_px) < 6:
             continue
         assert len(d.ground_features_px) <= ut.MAX_FEATURES
-        est = ut.estimate_relative_velocity_from_image(d.ground_features_px, d.ground_flow_px, truth["rpy"],
-                                                       truth["omega"], -truth["pos"][2])
+        est = ut.estimate_relative_velocity_from_image(
+            d.ground_features_px, d.ground_flow_px, truth["rpy"], truth["omega"], -truth["pos"][2]
+        )
         errors.append(est.delta_v - v)
     e = np.array(errors)
     assert len(e) >= 20
@@ -347,8 +404,14 @@ def test_detection_feeds_the_controller():
 
 def test_render_function_is_a_one_shot_renderer():
     pose = (np.array([0.1, 0.0, -2.0]), np.array([0.02, 0.03, 0.1]))
-    a = vision.render(*pose, (0.05, 0.0, 0.0), 0.3, target_points=TARGETS["irregular"], noise_std=1.0, exposure=0.8)
-    b = vision.Renderer(target_points=TARGETS["irregular"], noise_std=1.0).render(*pose, (0.05, 0.0, 0.0), 0.3,
-                                                                                  exposure=0.8)
+    a = vision.render(
+        *pose, (0.05, 0.0, 0.0), 0.3, target_points=TARGETS["irregular"], noise_std=1.0, exposure=0.8
+    )
+    b = vision.Renderer(target_points=TARGETS["irregular"], noise_std=1.0).render(
+        *pose, (0.05, 0.0, 0.0), 0.3, exposure=0.8
+    )
     assert np.array_equal(a, b)
-    assert vision.render(*pose, camera=ut.Camera(width_px=64, height_px=48, u0_px=32, n0_px=24)).shape == (48, 64)
+    assert vision.render(*pose, camera=ut.Camera(width_px=64, height_px=48, u0_px=32, n0_px=24)).shape == (
+        48,
+        64,
+    )

@@ -7,9 +7,9 @@ import pytest
 
 pytest.importorskip("cv2", reason="the rendered closed loop needs OpenCV (pip install 'uavtrack[vision]')")
 
-import uavtrack as ut  # noqa: E402
-from uavtrack import presets  # noqa: E402
-from uavtrack.vision.closed_loop import rendered_summary  # noqa: E402
+import uavtrack as ut
+from uavtrack import presets
+from uavtrack.vision.closed_loop import rendered_summary
 
 
 @pytest.mark.parametrize("name", ["hover-real", "track-circle-real"])
@@ -39,7 +39,11 @@ def test_cli_runs_a_rendered_scenario(capsys):
 
 
 def test_rendered_occlusion_is_lost_held_over_ground_and_found_again():
-    r = ut.simulate(presets.hover_real(duration_s=30, occlusion_start_s=15, occlusion_duration_s=5, camera_model="rendered"))
+    r = ut.simulate(
+        presets.hover_real(
+            duration_s=30, occlusion_start_s=15, occlusion_duration_s=5, camera_model="rendered"
+        )
+    )
     kinds = [(round(e["t"]), e["kind"]) for e in r.events]
     assert (15, "target_lost") in kinds and any(k == "target_reacquired" and t >= 20 for t, k in kinds)
     assert r.status == "ok" and not r.nan_in_commands

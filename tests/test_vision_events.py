@@ -49,8 +49,10 @@ def run(frames, fe=None, renderer=None, pts=RECT, **render_kw):
 
 
 def hover_frames(n, position=(0.05, -0.03, -2.0), rpy=(0.02, -0.03, 0.3), drift=(0.1, 0.05, 0.0)):
-    return [{"position": np.asarray(position) + np.asarray(drift) * 0.01 * k, "rpy": np.asarray(rpy)}
-            for k in range(n)]
+    return [
+        {"position": np.asarray(position) + np.asarray(drift) * 0.01 * k, "rpy": np.asarray(rpy)}
+        for k in range(n)
+    ]
 
 
 def test_illumination_change_is_reported_and_tracking_continues():
@@ -105,7 +107,9 @@ def test_target_partly_leaving_the_frame_is_reported_and_rows_are_kept():
             assert corner_error(d, truth).max() < 1.0
         # a corner outside the image is never reported as measured
         j = nearest_rows(d.features_px, truth)
-        assert np.all(inside[j[d.measured]] | ((truth[j[d.measured], 0] > 0) & (truth[j[d.measured], 0] < 160)))
+        assert np.all(
+            inside[j[d.measured]] | ((truth[j[d.measured], 0] > 0) & (truth[j[d.measured], 0] < 160))
+        )
     assert dets[-1].status == "ok"
     first = nearest_rows(dets[0].features_px, truths[0])
     assert np.array_equal(nearest_rows(dets[-1].features_px, truths[-1]), first)
@@ -186,7 +190,9 @@ def test_roi_limits_the_first_detection():
 def test_bright_or_dark_targets_and_unknown_corner_count(ground_mean, contrast):
     frames = hover_frames(3)
     for pts in (RECT, np.array(ut.IRREGULAR)):
-        dets, truths = run(frames, fe=vision.FrontEnd(), pts=pts, ground_mean=ground_mean, target_contrast=contrast)
+        dets, truths = run(
+            frames, fe=vision.FrontEnd(), pts=pts, ground_mean=ground_mean, target_contrast=contrast
+        )
         assert dets[0].status == "acquired"
         assert len(dets[0].features_px) == len(pts)
         assert corner_error(dets[-1], truths[-1]).max() < 1.0
@@ -199,7 +205,9 @@ def test_colour_frames_are_converted():
     colour = np.dstack([grey, grey, grey])
     a = vision.FrontEnd(expected_corners=4).process(grey, 0.0)
     b = vision.FrontEnd(expected_corners=4).process(colour, 0.0)
-    c = vision.FrontEnd(expected_corners=4, channel_order="rgb").process(np.dstack([colour, colour[..., :1]]), 0.0)
+    c = vision.FrontEnd(expected_corners=4, channel_order="rgb").process(
+        np.dstack([colour, colour[..., :1]]), 0.0
+    )
     np.testing.assert_allclose(a.features_px, b.features_px, atol=1e-9)
     np.testing.assert_allclose(a.features_px, c.features_px, atol=1e-9)
 

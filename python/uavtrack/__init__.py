@@ -14,11 +14,11 @@ from uavtrack import _core, analysis, presets
 from uavtrack._core import (
     GRAVITY,
     MAX_FEATURES,
+    STATUS_CODES,
     Camera,
     ImageMeasurement,
     Metrology,
     MetrologyParams,
-    STATUS_CODES,
     RankDeficientError,
     StatusError,
     VelocityEstimate,
@@ -45,8 +45,9 @@ from uavtrack._core import (
     yaw_rotation,
 )
 from uavtrack.analysis import steady_state
+from uavtrack.runner import simulate
 from uavtrack.scenario import FIELDS, IRREGULAR, RECTANGLE, Scenario
-from uavtrack.simulation import OUTPUTS, SimulationResult, Simulator, load, simulate, simulate_batch
+from uavtrack.simulation import OUTPUTS, SimulationResult, Simulator, load, simulate_batch
 
 Controller = _core.Controller
 

@@ -21,7 +21,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from uavtrack import __version__, _core, presets, simulation
+from uavtrack import __version__, _core, presets, runner, simulation
 from uavtrack._io import (
     EXIT_INTERRUPTED,
     EXIT_IO,
@@ -41,7 +41,6 @@ EXTRAS = {
     "dask": "campaign",
     "distributed": "campaign",
     "tomli": "campaign",
-    "cv2": "vision",
     "cv2": "vision",
     "pymavlink": "mavlink",
 }
@@ -394,7 +393,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         check_output_dir(args.plot, "--plot")
 
-    result = simulation.simulate(scenario)
+    result = runner.simulate(scenario)
     info = summary(result)
     written: list[str] = []
     if args.plot is not None:
@@ -464,7 +463,7 @@ def _write_plots(result: simulation.SimulationResult, directory: str) -> list[st
     from uavtrack.plotting import scenario_figures
 
     other = "pd" if result.scenario.controller == "gs-pd" else "gs-pd"
-    baseline = simulation.simulate(result.scenario.replace(controller=other))
+    baseline = runner.simulate(result.scenario.replace(controller=other))
     out = Path(directory)
     with _writing(f"--plot {directory}"):
         out.mkdir(parents=True, exist_ok=True)

@@ -182,9 +182,9 @@ def track_line_real(**overrides: Any) -> Scenario:
 def escape_real(**overrides: Any) -> Scenario:
     """The escape with the realistic settings: the target dashes out of view at 5 s; the
     vehicle holds its position over ground, searches and finds it again."""
-    return escape(name="escape-real", **{k: v for k, v in REALISTIC.items() if k not in REALISTIC_LIMITS}).replace(
-        **overrides
-    )
+    return escape(
+        name="escape-real", **{k: v for k, v in REALISTIC.items() if k not in REALISTIC_LIMITS}
+    ).replace(**overrides)
 
 
 PRESETS: dict[str, Callable[..., Scenario]] = {

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import numbers
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -75,7 +75,11 @@ _DERIVED = ("robust_position", "robust_attitude")  # set from controller / robus
 _SELECTION: tuple[tuple[str, Any, str], ...] = (
     ("name", "hover", "a label for the run (presets set it)"),
     ("controller", "gs-pd", "'gs-pd' (gain-switching PD) or 'pd' (traditional PD: no robust term)"),
-    ("robust_loops", "both", "GS-PD only: which loops carry the robust term: 'both', 'position' or 'attitude'"),
+    (
+        "robust_loops",
+        "both",
+        "GS-PD only: which loops carry the robust term: 'both', 'position' or 'attitude'",
+    ),
     (
         "camera_model",
         "ideal",
@@ -129,7 +133,7 @@ class _ScenarioMethods:
     def __post_init__(self) -> None:
         for key, _, _ in _SELECTION:
             _require_str(getattr(self, key), key)
-        _require_str(getattr(self, "notes"), "notes")
+        _require_str(self.notes, "notes")
         for info in FIELDS.values():
             if info.key in _DERIVED:
                 continue
@@ -172,9 +176,7 @@ class _ScenarioMethods:
         return float(_core.estimated_record_bytes(self.to_config()))
 
 
-Scenario = dataclasses.make_dataclass(
-    "Scenario", _scenario_fields(), bases=(_ScenarioMethods,), frozen=True
-)
+Scenario = dataclasses.make_dataclass("Scenario", _scenario_fields(), bases=(_ScenarioMethods,), frozen=True)
 Scenario.__module__ = __name__
 Scenario.__doc__ = _docstring()
 
@@ -295,7 +297,9 @@ def markdown_table() -> str:
         "| --- | --- | --- | --- | --- | --- |",
     ]
     for row in _core.output_schema():
-        shape = "(T, N, 2)" if row["width"] == 0 else ("(T,)" if row["width"] == 1 else f"(T, {row['width']})")
+        shape = (
+            "(T, N, 2)" if row["width"] == 0 else ("(T,)" if row["width"] == 1 else f"(T, {row['width']})")
+        )
         lines.append(
             f"| `{row['name']}` | {shape} | {row['dtype']} | {row['unit']} | {row['frame']} | {row['description']} |"
         )

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -15,6 +14,7 @@ from uavtrack.scenario import Scenario
 
 TRACKING_MODES = ("tracking", "hold", "search")
 """Names of the supervisor modes, indexed by SimulationResult.tracking_mode."""
+
 
 class OutputInfo(NamedTuple):
     """One recorded output as the core's registry defines it (``cpp/src/recorder.cpp``)."""
@@ -124,7 +124,7 @@ SimulationResult = dataclasses.make_dataclass(
     bases=(_ResultMethods,),
     frozen=True,
     eq=False,
-    )
+)
 SimulationResult.__module__ = __name__
 SimulationResult.__doc__ = _result_docstring()
 
@@ -171,10 +171,11 @@ def simulate(scenario: Scenario, outputs: Sequence[str] | None = None) -> Simula
     stops it within about 20 ms). ``outputs`` names the time series to record (default: all)."""
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario must be a uavtrack.Scenario, got {type(scenario).__name__}")
-    if scenario.camera_model == "rendered":  # frames through the renderer and the front end
-        from uavtrack.vision.closed_loop import simulate_rendered  # needs the vision extra
-
-        return simulate_rendered(scenario)
+    if scenario.camera_model == "rendered":
+        raise ValueError(
+            "camera_model 'rendered' runs frame by frame through uavtrack.vision: use "
+            "uavtrack.simulate (uavtrack.runner.simulate), not uavtrack.simulation.simulate"
+        )
     raw = _core.simulate(scenario.to_config(), 0, None if outputs is None else list(outputs))
     return SimulationResult._from_core(raw, scenario)
 

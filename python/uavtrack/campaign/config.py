@@ -358,7 +358,9 @@ class Campaign:
         base = self.base if base is None else base
         rng = np.random.default_rng([self.seed, run])
         for _ in range(MAX_REDRAWS):
-            sample = {name: draw(d, rng, FIELD_KINDS[name], getattr(base, name)) for name, d in self.params.items()}
+            sample = {
+                name: draw(d, rng, FIELD_KINDS[name], getattr(base, name)) for name, d in self.params.items()
+            }
             if all(REQUIREMENTS[r](base, sample) for r in self.require):
                 return sample
         raise CampaignError(

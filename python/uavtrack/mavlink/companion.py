@@ -526,7 +526,9 @@ class Companion:
             if not cfg.search_before_acquisition:
                 self._drop("target_not_seen_yet")
                 return True
-            self._event_once("searching", "target not seen yet: flying the supervisor's search (level, climb)")
+            self._event_once(
+                "searching", "target not seen yet: flying the supervisor's search (level, climb)"
+            )
         elif step.mode == "search":
             self._event(
                 "vision_lost",

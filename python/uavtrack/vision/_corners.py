@@ -105,8 +105,13 @@ def refine_polygon(
     pts = base[:, :, None, :] + offsets[None, None, :, None] * normal[:, None, None, :]  # (N, m, J, 2)
     ends = pts[:, :, [0, -1], :]  # a profile is a segment: inside the image iff both ends are
     valid = ((ends >= 0) & (ends <= np.array([W - 1, H - 1]))).all(axis=(2, 3)) & (span > 0)[:, None]
-    prof = cv2.remap(image, pts.reshape(1, -1, 2).astype(np.float32), None, cv2.INTER_LINEAR,
-                     borderMode=cv2.BORDER_REPLICATE)
+    prof = cv2.remap(
+        image,
+        pts.reshape(1, -1, 2).astype(np.float32),
+        None,
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
     prof = prof.reshape(N, samples, J).astype(np.float64)
     if polarity < 0:
         prof = -prof  # bright inside: decreasing outward

@@ -63,7 +63,9 @@ def multiscale_texture(
         spectrum = sum(np.fft.rfft2(rng.standard_normal((size, size))) * g for g in filters[: len(scales_m)])
         field = np.fft.irfft2(spectrum, s=(size, size))
     if patch_weight > 0:
-        sharp = np.sign(np.fft.irfft2(np.fft.rfft2(rng.standard_normal((size, size))) * filters[-2], s=(size, size)))
+        sharp = np.sign(
+            np.fft.irfft2(np.fft.rfft2(rng.standard_normal((size, size))) * filters[-2], s=(size, size))
+        )
         patches = np.fft.irfft2(np.fft.rfft2(sharp) * filters[-1], s=(size, size))
         patches /= max(float(patches.std()), 1e-12)
         field = field / max(float(field.std()), 1e-12) * (1.0 - patch_weight) + patch_weight * patches
@@ -85,7 +87,9 @@ def mip_levels(tile: np.ndarray, levels: int) -> tuple[np.ndarray, ...]:
             break
         down = cv2.pyrDown(np.pad(prev, pad, mode="wrap"))
         half = pad // 2
-        out.append(np.ascontiguousarray(down[half : half + prev.shape[0] // 2, half : half + prev.shape[1] // 2]))
+        out.append(
+            np.ascontiguousarray(down[half : half + prev.shape[0] // 2, half : half + prev.shape[1] // 2])
+        )
     return tuple(out)
 
 

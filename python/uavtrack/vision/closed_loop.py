@@ -30,15 +30,26 @@ MAX_GROUND = int(_core.MAX_FEATURES)
 
 def _camera(s: Scenario) -> _core.Camera:
     return _core.Camera(
-        focal_px=s.focal_px, width_px=s.width_px, height_px=s.height_px, u0_px=s.u0_px, n0_px=s.n0_px,
+        focal_px=s.focal_px,
+        width_px=s.width_px,
+        height_px=s.height_px,
+        u0_px=s.u0_px,
+        n0_px=s.n0_px,
         enforce_fov=s.enforce_fov,
     )
 
 
-def _exact_flow(camera: _core.Camera, points: np.ndarray, point_velocity: np.ndarray, x: dict[str, Any]) -> np.ndarray:
+def _exact_flow(
+    camera: _core.Camera, points: np.ndarray, point_velocity: np.ndarray, x: dict[str, Any]
+) -> np.ndarray:
     m = _core.observe(
-        points, x["position"], x["attitude"], velocity=x["velocity"], body_rates=x["body_rates"],
-        point_velocities=point_velocity, camera=camera,
+        points,
+        x["position"],
+        x["attitude"],
+        velocity=x["velocity"],
+        body_rates=x["body_rates"],
+        point_velocities=point_velocity,
+        camera=camera,
     )
     return np.asarray(m.px), np.asarray(m.px_rate)
 
@@ -52,7 +63,9 @@ def simulate_rendered(
     camera = _camera(scenario)
     points = np.asarray(scenario.target_points, dtype=float)
     n = len(points)
-    renderer = Renderer(camera=camera, target_points=points, seed=scenario.seed) if renderer is None else renderer
+    renderer = (
+        Renderer(camera=camera, target_points=points, seed=scenario.seed) if renderer is None else renderer
+    )
     front_end = FrontEnd(camera=camera, expected_corners=n) if front_end is None else front_end
     sim = Simulator(scenario, stream=stream)
     nan_rows = np.full((n, 2), np.nan)
@@ -61,8 +74,13 @@ def simulate_rendered(
         t, x, target = sim.time, sim.state, sim.target
         start, length = scenario.occlusion_start_s, scenario.occlusion_duration_s
         image = renderer.render(
-            x["position"], x["attitude"], target["offset"], t, velocity=x["velocity"],
-            body_rates=x["body_rates"], target_velocity=target["velocity"],
+            x["position"],
+            x["attitude"],
+            target["offset"],
+            t,
+            velocity=x["velocity"],
+            body_rates=x["body_rates"],
+            target_velocity=target["velocity"],
             hide_target=length > 0 and start <= t < start + length,  # the occlusion fault
         )
         d = front_end.process(image, t + 1e-9 if t == 0 else t)
@@ -122,5 +140,7 @@ def rendered_summary(result: SimulationResult) -> dict[str, float]:
         "feature_error_px_rms": float(np.sqrt(np.nanmean(fe**2))),
         "flow_error_px_s_rms": float(np.sqrt(np.nanmean(ff**2))),
         "frames_all_corners_measured": float(np.mean(all_measured)),
-        "velocity_estimate_error_mps_rms": float(np.sqrt(np.mean(np.sum(dv**2, axis=1)))) if len(dv) else float("nan"),
+        "velocity_estimate_error_mps_rms": float(np.sqrt(np.mean(np.sum(dv**2, axis=1))))
+        if len(dv)
+        else float("nan"),
     }

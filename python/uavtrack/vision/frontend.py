@@ -145,11 +145,22 @@ class FrontEndParams:
 
         ec = self.expected_corners
         checks = [
-            ("expected_corners", ec is None or (isinstance(ec, (int, np.integer)) and not isinstance(ec, bool)
-                                                and 3 <= ec <= _core.MAX_FEATURES),
-             f"None or an integer in [3, {_core.MAX_FEATURES}]"),
+            (
+                "expected_corners",
+                ec is None
+                or (
+                    isinstance(ec, (int, np.integer))
+                    and not isinstance(ec, bool)
+                    and 3 <= ec <= _core.MAX_FEATURES
+                ),
+                f"None or an integer in [3, {_core.MAX_FEATURES}]",
+            ),
             ("polarity", self.polarity in ("bright", "dark", "auto"), '"bright", "dark" or "auto"'),
-            ("roi_px", self.roi_px is None or _roi_ok(self.roi_px), "None or (u_min, n_min, u_max, n_max) with min < max"),
+            (
+                "roi_px",
+                self.roi_px is None or _roi_ok(self.roi_px),
+                "None or (u_min, n_min, u_max, n_max) with min < max",
+            ),
             pos("min_area_px"),
             ("min_solidity", _finite(self.min_solidity) and 0 < self.min_solidity <= 1, "in (0, 1]"),
             ("approx_epsilon", _finite(self.approx_epsilon) and 0 < self.approx_epsilon < 0.5, "in (0, 0.5)"),
@@ -161,8 +172,13 @@ class FrontEndParams:
             integer("edge_samples", 3, 64),
             pos("max_corner_jump_px"),
             nonneg("border_margin_px"),
-            ("lk_window_px", isinstance(self.lk_window_px, (int, np.integer)) and 5 <= self.lk_window_px <= 63
-             and self.lk_window_px % 2 == 1, "an odd integer in [5, 63]"),
+            (
+                "lk_window_px",
+                isinstance(self.lk_window_px, (int, np.integer))
+                and 5 <= self.lk_window_px <= 63
+                and self.lk_window_px % 2 == 1,
+                "an odd integer in [5, 63]",
+            ),
             integer("lk_levels", 0, 6),
             pos("lk_max_error"),
             integer("ground_max_features", 0, 1000),
@@ -299,8 +315,9 @@ class FrontEnd:
     :class:`Detection`. ``reset()`` forgets the target and the tracks.
     """
 
-    def __init__(self, camera: _core.Camera | None = None, params: FrontEndParams | None = None,
-                 **options: Any) -> None:
+    def __init__(
+        self, camera: _core.Camera | None = None, params: FrontEndParams | None = None, **options: Any
+    ) -> None:
         self.camera = _core.Camera() if camera is None else camera
         if not isinstance(self.camera, _core.Camera):
             raise TypeError(f"camera must be a uavtrack.Camera, got {type(self.camera).__name__}")
@@ -350,8 +367,11 @@ class FrontEnd:
         imgf = gray  # the edge profiles interpolate the uint8 frame directly
         brightness = float(cv2.mean(gray)[0])
         events: list[str] = []
-        if (math.isfinite(self._prev_brightness) and self._prev_brightness > 0
-                and abs(brightness / self._prev_brightness - 1.0) > p.illumination_change):
+        if (
+            math.isfinite(self._prev_brightness)
+            and self._prev_brightness > 0
+            and abs(brightness / self._prev_brightness - 1.0) > p.illumination_change
+        ):
             events.append("illumination_change")
 
         # 1. Lucas-Kanade on the corners and the ground features together
@@ -365,8 +385,13 @@ class FrontEnd:
         if self._prev is not None and (n_c or len(ground_prev)):
             pts = np.vstack([prev_corners.astype(np.float32), ground_prev]).reshape(-1, 1, 2)
             nxt, st, err = cv2.calcOpticalFlowPyrLK(
-                self._prev, gray, pts, None, winSize=(p.lk_window_px, p.lk_window_px),
-                maxLevel=p.lk_levels, criteria=self._criteria,
+                self._prev,
+                gray,
+                pts,
+                None,
+                winSize=(p.lk_window_px, p.lk_window_px),
+                maxLevel=p.lk_levels,
+                criteria=self._criteria,
             )
             nxt = nxt.reshape(-1, 2).astype(np.float64)
             err = err.ravel()
@@ -438,7 +463,9 @@ class FrontEnd:
         n = len(corners)
         # a corner whose edge profiles would cross the border cannot be measured: "left_frame"
         measurable = self._inside(corners, p.border_margin_px + p.edge_search_px) if n else np.zeros(0, bool)
-        lost = tuple("" if measured[k] else ("not_found" if measurable[k] else "left_frame") for k in range(n))
+        lost = tuple(
+            "" if measured[k] else ("not_found" if measurable[k] else "left_frame") for k in range(n)
+        )
         n_meas = int(measured.sum())
         if n == 0:
             status = TrackStatus.LOST if self._ever else TrackStatus.SEARCHING
@@ -468,8 +495,11 @@ class FrontEnd:
             if good.any():
                 edge_step = _median(fit.edge_contrast[good].tolist())
                 edge_width = _median(fit.edge_width[good].tolist())
-                self._edge_step = edge_step if not math.isfinite(self._edge_step) else (
-                    0.7 * self._edge_step + 0.3 * edge_step)
+                self._edge_step = (
+                    edge_step
+                    if not math.isfinite(self._edge_step)
+                    else (0.7 * self._edge_step + 0.3 * edge_step)
+                )
                 if edge_width > p.blur_width_px:
                     events.append("motion_blur")
 
@@ -516,13 +546,17 @@ class FrontEnd:
     # -- pieces ---------------------------------------------------------------------------------
     def _gray(self, image: Any) -> np.ndarray:
         if not isinstance(image, np.ndarray):
-            raise TypeError(f"image must be a NumPy array (H, W) or (H, W, 3|4) of uint8, got {type(image).__name__}")
+            raise TypeError(
+                f"image must be a NumPy array (H, W) or (H, W, 3|4) of uint8, got {type(image).__name__}"
+            )
         if image.dtype != np.uint8:
             raise ValueError(f"image must be uint8 (grey levels 0-255), got dtype {image.dtype}")
         if image.ndim == 3 and image.shape[2] in (3, 4):
             bgr = self.params.channel_order == "bgr"
-            code = {3: cv2.COLOR_BGR2GRAY if bgr else cv2.COLOR_RGB2GRAY,
-                    4: cv2.COLOR_BGRA2GRAY if bgr else cv2.COLOR_RGBA2GRAY}[image.shape[2]]
+            code = {
+                3: cv2.COLOR_BGR2GRAY if bgr else cv2.COLOR_RGB2GRAY,
+                4: cv2.COLOR_BGRA2GRAY if bgr else cv2.COLOR_RGBA2GRAY,
+            }[image.shape[2]]
             image = cv2.cvtColor(image, code)
         elif image.ndim == 3 and image.shape[2] == 1:
             image = image[:, :, 0]
@@ -539,7 +573,9 @@ class FrontEnd:
         u, n = pts[:, 0] + 0.5, pts[:, 1] + 0.5
         return (u >= margin) & (u <= self.width - margin) & (n >= margin) & (n <= self.height - margin)
 
-    def _refine(self, imgf: np.ndarray, corners: np.ndarray, passes: int, max_shift_px: float | None = None) -> EdgeFit:
+    def _refine(
+        self, imgf: np.ndarray, corners: np.ndarray, passes: int, max_shift_px: float | None = None
+    ) -> EdgeFit:
         """``passes`` rounds of edge fits from ``corners``; a corner may move ``max_shift_px``
         (default ``max_corner_jump_px``) per round."""
         p = self.params
@@ -550,15 +586,28 @@ class FrontEnd:
         fit = None
         for _ in range(passes):
             fit = refine_polygon(
-                imgf, corners, self._polarity, search_px=p.edge_search_px, samples=p.edge_samples,
-                min_step=min_step, max_shift_px=shift, border_px=p.border_margin_px,
+                imgf,
+                corners,
+                self._polarity,
+                search_px=p.edge_search_px,
+                samples=p.edge_samples,
+                min_step=min_step,
+                max_shift_px=shift,
+                border_px=p.border_margin_px,
             )
             corners = fit.corners
         assert fit is not None
         return fit
 
-    def _predict(self, prev: np.ndarray, lk: np.ndarray, lk_ok: np.ndarray, g_prev: np.ndarray,
-                 g_next: np.ndarray, g_ok: np.ndarray) -> np.ndarray:
+    def _predict(
+        self,
+        prev: np.ndarray,
+        lk: np.ndarray,
+        lk_ok: np.ndarray,
+        g_prev: np.ndarray,
+        g_next: np.ndarray,
+        g_ok: np.ndarray,
+    ) -> np.ndarray:
         """This frame's corners: LK where it tracked them, the motion of those elsewhere (or of
         the ground, or none)."""
         lk_ok = lk_ok & ~_outliers(prev, lk, lk_ok, _RIGID_TOL_PX)  # the corners move together
@@ -671,8 +720,9 @@ class FrontEnd:
         limit = max(8.0, 0.25 * math.sqrt(max(abs(signed_area(found)), 1.0)))
         return best if best_d <= limit else None
 
-    def _ground_tracks(self, g_prev: np.ndarray, g_next: np.ndarray, g_ok: np.ndarray,
-                       corners: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+    def _ground_tracks(
+        self, g_prev: np.ndarray, g_next: np.ndarray, g_ok: np.ndarray, corners: np.ndarray, dt: float
+    ) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
         """Ground tracks kept this frame: positions, flow, how many were dropped, and the kept
         positions (float32) for the next frame."""
         p = self.params
@@ -688,14 +738,21 @@ class FrontEnd:
             # tracks that disagree with the others' affine motion
             du = sorted(dst_l[i][0] - src_l[i][0] for i in idx)[len(idx) // 2]
             dv = sorted(dst_l[i][1] - src_l[i][1] for i in idx)[len(idx) // 2]
-            spread = {i: math.hypot(dst_l[i][0] - src_l[i][0] - du, dst_l[i][1] - src_l[i][1] - dv) for i in idx}
+            spread = {
+                i: math.hypot(dst_l[i][0] - src_l[i][0] - du, dst_l[i][1] - src_l[i][1] - dv) for i in idx
+            }
             limit = max(3.0, 4.0 * sorted(spread.values())[len(idx) // 2])
             idx = [i for i in idx if spread[i] <= limit]
             if len(idx) >= 4:
                 a, b, c, d, e, f, _ = _affine_fit([src_l[i] for i in idx], [dst_l[i] for i in idx])
                 tol2 = p.ground_outlier_px**2
-                idx = [i for i in idx if (dst_l[i][0] - a * src_l[i][0] - b * src_l[i][1] - c) ** 2
-                       + (dst_l[i][1] - d * src_l[i][0] - e * src_l[i][1] - f) ** 2 <= tol2]
+                idx = [
+                    i
+                    for i in idx
+                    if (dst_l[i][0] - a * src_l[i][0] - b * src_l[i][1] - c) ** 2
+                    + (dst_l[i][1] - d * src_l[i][0] - e * src_l[i][1] - f) ** 2
+                    <= tol2
+                ]
         px = g_next[idx]
         flow = (px - g_prev[idx]) / dt
         return px, flow, len(g_prev) - len(idx), px.astype(np.float32)
@@ -848,8 +905,15 @@ def _order_of(original: np.ndarray, reordered: np.ndarray) -> np.ndarray:
 
 def _reorder(fit: EdgeFit, order: np.ndarray) -> EdgeFit:
     """The fit with its corners in ``order`` (edge k starts at corner k)."""
-    return EdgeFit(fit.corners[order], fit.corner_ok[order], fit.edge_ok[order], fit.edge_contrast[order],
-                   fit.edge_width[order], fit.edge_samples[order], fit.edge_residual[order])
+    return EdgeFit(
+        fit.corners[order],
+        fit.corner_ok[order],
+        fit.edge_ok[order],
+        fit.edge_contrast[order],
+        fit.edge_width[order],
+        fit.edge_samples[order],
+        fit.edge_residual[order],
+    )
 
 
 def _fit_motion(src: np.ndarray, dst: np.ndarray):
@@ -880,5 +944,7 @@ def _near_polygon(pts: np.ndarray, poly: np.ndarray, margin: float) -> np.ndarra
         dx, dy = x1 - x0, y1 - y0
         length = math.hypot(dx, dy) or 1e-9
         edges.append((x0, y0, dy / length, -dx / length))  # a point and the outward normal
-    return np.array([all((x - x0) * nx + (y - y0) * ny <= margin for x0, y0, nx, ny in edges)
-                     for x, y in pts.tolist()], bool)
+    return np.array(
+        [all((x - x0) * nx + (y - y0) * ny <= margin for x0, y0, nx, ny in edges) for x, y in pts.tolist()],
+        bool,
+    )

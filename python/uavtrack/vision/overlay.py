@@ -21,8 +21,14 @@ _STATUS_COLOURS = {  # BGR
 }
 
 
-def draw_detection(image: np.ndarray, detection: Detection, truth_px: Any = None, scale: int = 3,
-                   flow_scale_s: float = 0.05, label: bool = True) -> np.ndarray:
+def draw_detection(
+    image: np.ndarray,
+    detection: Detection,
+    truth_px: Any = None,
+    scale: int = 3,
+    flow_scale_s: float = 0.05,
+    label: bool = True,
+) -> np.ndarray:
     """A BGR uint8 copy of ``image`` enlarged ``scale`` times (nearest neighbour, so pixels stay
     visible) with the detection drawn on it: measured corners (filled, numbered by row, with
     their flow as a line of ``flow_scale_s`` seconds of motion), predicted positions of lost
@@ -43,21 +49,51 @@ def draw_detection(image: np.ndarray, detection: Detection, truth_px: Any = None
     colour = _STATUS_COLOURS.get(detection.status.value, (255, 255, 255))
     for (u, n), (fu, fn) in zip(detection.ground_features_px, detection.ground_flow_px):
         cv2.circle(out, pt(u, n), 2 << shift, (255, 160, 0), -1, cv2.LINE_AA, shift)
-        cv2.line(out, pt(u, n), pt(u + fu * flow_scale_s, n + fn * flow_scale_s), (255, 160, 0), 1, cv2.LINE_AA, shift)
+        cv2.line(
+            out,
+            pt(u, n),
+            pt(u + fu * flow_scale_s, n + fn * flow_scale_s),
+            (255, 160, 0),
+            1,
+            cv2.LINE_AA,
+            shift,
+        )
     if truth_px is not None:
         for u, n in np.asarray(truth_px, dtype=float).reshape(-1, 2):
             if np.isfinite(u) and np.isfinite(n):
-                cv2.drawMarker(out, (round(u * scale - 0.5), round(n * scale - 0.5)), (255, 255, 255),
-                               cv2.MARKER_CROSS, 4 * scale, 1)
+                cv2.drawMarker(
+                    out,
+                    (round(u * scale - 0.5), round(n * scale - 0.5)),
+                    (255, 255, 255),
+                    cv2.MARKER_CROSS,
+                    4 * scale,
+                    1,
+                )
     measured = detection.measured
     for k, ((u, n), (pu, pn)) in enumerate(zip(detection.features_px, detection.predicted_px)):
         if measured[k]:
             cv2.circle(out, pt(u, n), 3 << shift, colour, -1, cv2.LINE_AA, shift)
             fu, fn = detection.flow_px[k]
             if np.isfinite(fu) and np.isfinite(fn):
-                cv2.line(out, pt(u, n), pt(u + fu * flow_scale_s, n + fn * flow_scale_s), colour, 2, cv2.LINE_AA, shift)
-            cv2.putText(out, str(k), (int(u * scale) + 6, int(n * scale) - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.45, colour, 1,
-                        cv2.LINE_AA)
+                cv2.line(
+                    out,
+                    pt(u, n),
+                    pt(u + fu * flow_scale_s, n + fn * flow_scale_s),
+                    colour,
+                    2,
+                    cv2.LINE_AA,
+                    shift,
+                )
+            cv2.putText(
+                out,
+                str(k),
+                (int(u * scale) + 6, int(n * scale) - 6),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.45,
+                colour,
+                1,
+                cv2.LINE_AA,
+            )
         elif np.isfinite(pu) and np.isfinite(pn):
             cv2.circle(out, pt(pu, pn), 4 << shift, colour, 1, cv2.LINE_AA, shift)
     if label:

@@ -90,29 +90,53 @@ class RenderParams:
     def validate(self) -> None:
         """Raise ValueError naming the first invalid field and its value."""
         checks = [
-            ("seed", isinstance(self.seed, (int, np.integer)) and not isinstance(self.seed, bool) and self.seed >= 0,
-             "a non-negative integer"),
+            (
+                "seed",
+                isinstance(self.seed, (int, np.integer))
+                and not isinstance(self.seed, bool)
+                and self.seed >= 0,
+                "a non-negative integer",
+            ),
             ("ground_std", _finite(self.ground_std) and self.ground_std >= 0, ">= 0"),
-            ("ground_patch_weight", _finite(self.ground_patch_weight) and 0 <= self.ground_patch_weight <= 1,
-             "in [0, 1]"),
-            ("ground_patch_scale_m", _finite(self.ground_patch_scale_m) and self.ground_patch_scale_m > 0, "> 0"),
+            (
+                "ground_patch_weight",
+                _finite(self.ground_patch_weight) and 0 <= self.ground_patch_weight <= 1,
+                "in [0, 1]",
+            ),
+            (
+                "ground_patch_scale_m",
+                _finite(self.ground_patch_scale_m) and self.ground_patch_scale_m > 0,
+                "> 0",
+            ),
             ("ground_texel_m", _finite(self.ground_texel_m) and self.ground_texel_m > 0, "> 0"),
-            ("ground_tile_texels",
-             isinstance(self.ground_tile_texels, (int, np.integer)) and 16 <= self.ground_tile_texels <= 8192
-             and (self.ground_tile_texels & (self.ground_tile_texels - 1)) == 0,
-             "a power of two in [16, 8192]"),
+            (
+                "ground_tile_texels",
+                isinstance(self.ground_tile_texels, (int, np.integer))
+                and 16 <= self.ground_tile_texels <= 8192
+                and (self.ground_tile_texels & (self.ground_tile_texels - 1)) == 0,
+                "a power of two in [16, 8192]",
+            ),
             ("ground_scales_m", all(_finite(s) and s > 0 for s in self.ground_scales_m), "positive lengths"),
             ("target_texture_std", _finite(self.target_texture_std) and self.target_texture_std >= 0, ">= 0"),
-            ("target_texture_scale_m", _finite(self.target_texture_scale_m) and self.target_texture_scale_m > 0,
-             "> 0"),
+            (
+                "target_texture_scale_m",
+                _finite(self.target_texture_scale_m) and self.target_texture_scale_m > 0,
+                "> 0",
+            ),
             ("target_texel_m", _finite(self.target_texel_m) and self.target_texel_m > 0, "> 0"),
             ("noise_std", _finite(self.noise_std) and self.noise_std >= 0, ">= 0"),
             ("exposure", _finite(self.exposure) and self.exposure > 0, "> 0"),
             ("exposure_time_s", _finite(self.exposure_time_s) and self.exposure_time_s >= 0, ">= 0"),
-            ("max_blur_samples", isinstance(self.max_blur_samples, (int, np.integer))
-             and 2 <= self.max_blur_samples <= 256, "an integer in [2, 256]"),
-            ("supersample", isinstance(self.supersample, (int, np.integer)) and 1 <= self.supersample <= 16,
-             "an integer in [1, 16]"),
+            (
+                "max_blur_samples",
+                isinstance(self.max_blur_samples, (int, np.integer)) and 2 <= self.max_blur_samples <= 256,
+                "an integer in [2, 256]",
+            ),
+            (
+                "supersample",
+                isinstance(self.supersample, (int, np.integer)) and 1 <= self.supersample <= 16,
+                "an integer in [1, 16]",
+            ),
             ("antialias", self.antialias in ("exact", "supersample"), '"exact" or "supersample"'),
         ]
         for name in ("ground_mean", "target_contrast", "sky"):
@@ -197,9 +221,16 @@ class Renderer:
         # moved into the tile, warpPerspective then never needs its slow wrapped border.
         self._pad = 2 * max(self.width, self.height) + 8
         self._ground = cached_mipmap(
-            int(p.seed), int(p.ground_tile_texels), float(p.ground_texel_m), tuple(float(s) for s in p.ground_scales_m),
-            float(p.ground_mean), float(p.ground_std), float(p.ground_patch_weight), float(p.ground_patch_scale_m),
-            8 if p.mipmap else 0, self._pad,
+            int(p.seed),
+            int(p.ground_tile_texels),
+            float(p.ground_texel_m),
+            tuple(float(s) for s in p.ground_scales_m),
+            float(p.ground_mean),
+            float(p.ground_std),
+            float(p.ground_patch_weight),
+            float(p.ground_patch_scale_m),
+            8 if p.mipmap else 0,
+            self._pad,
         )
         self._target_tex, self._target_origin = self._target_texture()
         self._grid: tuple[np.ndarray, np.ndarray] | None = None
@@ -223,7 +254,9 @@ class Renderer:
         Ninv = np.array([[1.0, 0.0, xi[0] / h], [0.0, 1.0, xi[1] / h], [0.0, 0.0, 1.0 / h]])
         return Ninv @ R @ self._Kinv
 
-    def target_corners_px(self, position: Any, rpy: Any, target_position: Any = (0.0, 0.0, 0.0)) -> np.ndarray:
+    def target_corners_px(
+        self, position: Any, rpy: Any, target_position: Any = (0.0, 0.0, 0.0)
+    ) -> np.ndarray:
         """Pixels (u, n) of the target's points (N x 2) through the renderer's homography; NaN rows
         for points at or above the horizon."""
         xi = _vector(position, "position")
@@ -265,7 +298,9 @@ class Renderer:
         p = self.params
         xi = _vector(position, "position")
         if xi[2] >= 0:
-            raise ValueError(f"position[2] must be < 0 (the camera above the ground plane z = 0), got {xi[2]!r}")
+            raise ValueError(
+                f"position[2] must be < 0 (the camera above the ground plane z = 0), got {xi[2]!r}"
+            )
         rpy_v = _vector(rpy, "rpy")
         offset = _vector(target_position, "target_position")
         if not _finite(t):
@@ -315,10 +350,12 @@ class Renderer:
         g = g[g[:, 2] > 1e-9]
         a, b = g @ G0.T, g @ G1.T
         with np.errstate(divide="ignore", invalid="ignore"):
-            moves = np.concatenate([
-                np.linalg.norm(c1 - c0, axis=1),
-                np.linalg.norm(a[:, :2] / a[:, 2:3] - b[:, :2] / b[:, 2:3], axis=1),
-            ])
+            moves = np.concatenate(
+                [
+                    np.linalg.norm(c1 - c0, axis=1),
+                    np.linalg.norm(a[:, :2] / a[:, 2:3] - b[:, :2] / b[:, 2:3], axis=1),
+                ]
+            )
         motion = float(np.max(moves[np.isfinite(moves)], initial=0.0))
         n = int(min(p.max_blur_samples, max(2, math.ceil(motion / 0.5) + 1)))
         acc = np.zeros((self.height, self.width), np.float32)
@@ -342,8 +379,9 @@ class Renderer:
             M[:2] += np.outer(self._pad - size * np.floor(c[:2] / c[2] / size), M[2])
         else:
             M[:2] += self._pad * M[2]
-        img = cv2.warpPerspective(tile, M, (W, H), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                                  borderMode=cv2.BORDER_WRAP)
+        img = cv2.warpPerspective(
+            tile, M, (W, H), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_WRAP
+        )
         g, h, i = P2G[2].tolist()
         if min(i, g * (W - 1) + i, h * (H - 1) + i, g * (W - 1) + h * (H - 1) + i) <= 1e-9:  # horizon in view
             if self._grid is None:
@@ -354,8 +392,13 @@ class Renderer:
             self._draw_target(img, xi, R, offset, P2G)
         return img
 
-    def _mip_level(self, mips: tuple[np.ndarray, ...], texel_m: float, P2G: np.ndarray,
-                   at: tuple[float, float] | None = None) -> tuple[int, float]:
+    def _mip_level(
+        self,
+        mips: tuple[np.ndarray, ...],
+        texel_m: float,
+        P2G: np.ndarray,
+        at: tuple[float, float] | None = None,
+    ) -> tuple[int, float]:
         """The mip level whose texels match the ground footprint of a pixel at ``at`` (OpenCV
         pixel; default the image centre), and its scale 2**level."""
         if len(mips) == 1:
@@ -369,7 +412,9 @@ class Renderer:
                 return len(mips) - 1, float(2 ** (len(mips) - 1))
             pts.append(((a * px + b * py + c) / w, (d * px + e * py + f) / w))
         (u0, v0), (u1, v1), (u2, v2) = pts
-        footprint = math.sqrt(abs((u1 - u0) * (v2 - v0) - (v1 - v0) * (u2 - u0))) / texel_m  # texels per pixel
+        footprint = (
+            math.sqrt(abs((u1 - u0) * (v2 - v0) - (v1 - v0) * (u2 - u0))) / texel_m
+        )  # texels per pixel
         level = min(len(mips) - 1, math.floor(math.log2(footprint))) if footprint > 1 else 0
         return level, float(2**level)
 
@@ -387,8 +432,9 @@ class Renderer:
                 mips.append(cv2.pyrDown(mips[-1], borderType=cv2.BORDER_REFLECT))
         return tuple(mips), lo
 
-    def _draw_target(self, img: np.ndarray, xi: np.ndarray, R: np.ndarray, offset: np.ndarray,
-                     P2G: np.ndarray) -> None:
+    def _draw_target(
+        self, img: np.ndarray, xi: np.ndarray, R: np.ndarray, offset: np.ndarray, P2G: np.ndarray
+    ) -> None:
         p = self.params
         W, H = self.width, self.height
         uv = self._corners(self._ground_to_pixel(xi, R), offset)
@@ -403,7 +449,9 @@ class Renderer:
         if self._convex and p.antialias == "exact":
             cover = _convex_coverage([(u - x0, n - y0) for u, n in zip(us, ns)], w, h)
         else:
-            cover = _supersampled_coverage([(u - x0, n - y0) for u, n in zip(us, ns)], w, h, int(p.supersample))
+            cover = _supersampled_coverage(
+                [(u - x0, n - y0) for u, n in zip(us, ns)], w, h, int(p.supersample)
+            )
         # ROI pixel -> target-local ground point (x - x_t, y - y_t) -> texel
         local = P2G.copy()
         local[:, 2] += x0 * local[:, 0] + y0 * local[:, 1]
@@ -412,8 +460,13 @@ class Renderer:
         level, scale = self._mip_level(mips, p.target_texel_m, local, at=((w - 1) / 2, (h - 1) / 2))
         # level-L texel j is centred on level-0 coordinate 2**L j (pyrDown), i.e. on origin + step j
         local[:2] *= 1.0 / (p.target_texel_m * scale)
-        tex = cv2.warpPerspective(mips[level], local, (w, h),
-                                  flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REFLECT)
+        tex = cv2.warpPerspective(
+            mips[level],
+            local,
+            (w, h),
+            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+            borderMode=cv2.BORDER_REFLECT,
+        )
         roi = img[y0:y1, x0:x1]
         roi += cover * (tex - roi)
 
@@ -442,7 +495,9 @@ def _convex_coverage(poly: list, w: int, h: int) -> np.ndarray:
     the corners; within a pixel of a corner, the product of the two edges' coverages).
     """
     n_pts = len(poly)
-    area2 = sum(poly[k][0] * poly[(k + 1) % n_pts][1] - poly[(k + 1) % n_pts][0] * poly[k][1] for k in range(n_pts))
+    area2 = sum(
+        poly[k][0] * poly[(k + 1) % n_pts][1] - poly[(k + 1) % n_pts][0] * poly[k][1] for k in range(n_pts)
+    )
     sign = 1.0 if area2 > 0 else -1.0
     cu = np.arange(w, dtype=np.float32) + np.float32(0.5)
     cn = np.arange(h, dtype=np.float32) + np.float32(0.5)
@@ -455,7 +510,9 @@ def _convex_coverage(poly: list, w: int, h: int) -> np.ndarray:
             continue
         nu, nn = -sign * dy / length, sign * dx / length  # inward unit normal
         # signed distance of each pixel centre, positive inside: separable in u and n
-        dist = ((cn - np.float32(y0)) * np.float32(nn))[:, None] + ((cu - np.float32(x0)) * np.float32(nu))[None, :]
+        dist = ((cn - np.float32(y0)) * np.float32(nn))[:, None] + ((cu - np.float32(x0)) * np.float32(nu))[
+            None, :
+        ]
         a, b = max(abs(nu), abs(nn)), min(abs(nu), abs(nn))
         h0, h1 = 0.5 * (a - b), 0.5 * (a + b)
         c = (dist > 0).astype(np.float32)  # outside the band: wholly in or out
@@ -463,8 +520,10 @@ def _convex_coverage(poly: list, w: int, h: int) -> np.ndarray:
         idx = np.flatnonzero(np.abs(flat) < h1)
         dd = flat[idx].astype(np.float64)
         if b > 1e-6:
+
             def q(x: np.ndarray) -> np.ndarray:
                 return np.square(np.maximum(x, 0.0))
+
             vals = (q(dd + h1) - q(dd + h0) - q(dd - h0) + q(dd - h1)) / (2.0 * a * b)
         else:
             vals = np.clip(0.5 + dd / a, 0.0, 1.0)
@@ -478,8 +537,13 @@ def _supersampled_coverage(poly: list, w: int, h: int, s: int) -> np.ndarray:
     s x s sub-pixels per pixel (corrected for the outline it adds), area-averaged."""
     sub = _inset_for_fill([(u * s - 0.5, n * s - 0.5) for u, n in poly])
     canvas = np.zeros((h * s, w * s), np.uint8)
-    cv2.fillPoly(canvas, [np.array([(round(x * 256), round(y * 256)) for x, y in sub], np.int32)], 255,
-                 lineType=cv2.LINE_8, shift=8)
+    cv2.fillPoly(
+        canvas,
+        [np.array([(round(x * 256), round(y * 256)) for x, y in sub], np.int32)],
+        255,
+        lineType=cv2.LINE_8,
+        shift=8,
+    )
     if s > 1:  # the mean of s x s sub-pixels (uint8: exact to 1/255 of a pixel's coverage)
         canvas = cv2.resize(canvas, (w, h), interpolation=cv2.INTER_AREA)
     cover = canvas.astype(np.float32)
