@@ -265,6 +265,51 @@ bool gate_height(const SupervisorParams& sp, Scalar measured, Scalar dt, Supervi
   return plausible;
 }
 
+namespace {
+
+// The velocity over ground of this frame from its ground features (state.has_ground_velocity).
+void update_ground_velocity(const ControllerParams& params, const VisionInput& input, VisionInput& gated,
+                            SupervisorState& state, SupervisorReport& report) noexcept {
+  state.has_ground_velocity = false;
+  if (input.ground_px.rows() == 0 || !state.has_height) return;
+  gated.ground_px = input.ground_px;
+  gated.ground_flow_px = input.ground_flow_px;
+  VelocityEstimate ground;
+  report.ground_status = ground_velocity(params, gated, ground);
+  if (report.ground_status == Status::kOk && ground.delta_v_I.allFinite()) {
+    state.ground_velocity_I = ground.delta_v_I;
+    state.has_ground_velocity = true;
+  }
+}
+
+// Applies next_mode() and what a transition does to the clocks, the climb integral and the
+// dead-reckoned displacement. The hold timer counts frames flown without the target; leaving
+// tracking the clock starts at 0 (with hold_time_s = 0 the loss goes straight to search).
+void apply_transition(const SupervisorParams& supervisor, Scalar dt_s, SupervisorState& state,
+                      SupervisorReport& report) noexcept {
+  const Scalar lost_for_s = state.mode == TrackingMode::kTracking ? Scalar(0) : state.time_lost_s + dt_s;
+  const bool hold_expired = state.mode != TrackingMode::kSearch && lost_for_s >= supervisor.hold_time_s;
+  const Transition tr = next_mode(state.mode, report.frame, state.ever_tracked, !state.has_command, hold_expired);
+  report.logs_event = tr.logs_event;
+  report.event = tr.event;
+  if (tr.to == TrackingMode::kTracking) {
+    state.ever_tracked = true;
+    state.time_lost_s = 0;
+    state.displacement_I.setZero();
+  } else {
+    if (state.mode == TrackingMode::kTracking) {
+      state.time_lost_s = 0;  // just lost
+    } else if (state.has_command) {
+      state.time_lost_s += dt_s;
+    }
+    if (state.has_ground_velocity) state.displacement_I += dt_s * state.ground_velocity_I;  // dead reckoning
+  }
+  if (tr.to == TrackingMode::kSearch && state.mode != TrackingMode::kSearch) state.climb_integral = 0;
+  state.mode = tr.to;
+}
+
+}  // namespace
+
 Status supervised_outer_step(const ControllerParams& params, const SupervisorParams& supervisor,
                              const VisionInput& input, Scalar dt_s, SupervisorState& state,
                              OuterLoopResult& out, SupervisorReport& report) noexcept {
@@ -281,17 +326,7 @@ Status supervised_outer_step(const ControllerParams& params, const SupervisorPar
   const Eigen::Index used = gate_features(params.camera, supervisor, input, dt_s, state, gated);
   report.features_used = static_cast<int>(used);
   report.features_rejected = static_cast<int>(input.features_px.rows() - used);
-  state.has_ground_velocity = false;
-  if (input.ground_px.rows() > 0 && state.has_height) {
-    gated.ground_px = input.ground_px;
-    gated.ground_flow_px = input.ground_flow_px;
-    VelocityEstimate ground;
-    report.ground_status = ground_velocity(params, gated, ground);
-    if (report.ground_status == Status::kOk && ground.delta_v_I.allFinite()) {
-      state.ground_velocity_I = ground.delta_v_I;
-      state.has_ground_velocity = true;
-    }
-  }
+  update_ground_velocity(params, input, gated, state, report);
 
   // 2. The event of this frame.
   const Status status = try_outer_loop(params, supervisor, input, state, gated, out);
@@ -302,28 +337,8 @@ Status supervised_outer_step(const ControllerParams& params, const SupervisorPar
   }
   report.frame = status == Status::kOk ? FrameEvent::kTargetSeen : FrameEvent::kTargetMissing;
 
-  // 3. The transition. The hold timer counts frames flown without the target.
-  // (Leaving tracking the clock starts at 0: with hold_time_s = 0 the loss goes straight to search.)
-  const Scalar lost_for_s = state.mode == TrackingMode::kTracking ? Scalar(0) : state.time_lost_s + dt_s;
-  const bool hold_expired = state.mode != TrackingMode::kSearch && lost_for_s >= supervisor.hold_time_s;
-  const Transition tr = next_mode(state.mode, report.frame, state.ever_tracked, !state.has_command, hold_expired);
-  report.logs_event = tr.logs_event;
-  report.event = tr.event;
-  if (tr.to == TrackingMode::kTracking) {
-    state.ever_tracked = true;
-    state.time_lost_s = 0;
-  } else if (state.mode == TrackingMode::kTracking) {
-    state.time_lost_s = 0;  // just lost
-  } else if (state.has_command) {
-    state.time_lost_s += dt_s;
-  }
-  if (tr.to == TrackingMode::kSearch && state.mode != TrackingMode::kSearch) state.climb_integral = 0;
-  if (tr.to == TrackingMode::kTracking) {
-    state.displacement_I.setZero();
-  } else if (state.has_ground_velocity) {
-    state.displacement_I += dt_s * state.ground_velocity_I;  // dead reckoning over ground
-  }
-  state.mode = tr.to;
+  // 3. The transition.
+  apply_transition(supervisor, dt_s, state, report);
 
   // 4. What the new mode flies. Never seen and no height: nothing to fly on.
   if (!state.ever_tracked && !state.has_height) return Status::kNoAltimeter;
