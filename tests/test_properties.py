@@ -361,7 +361,7 @@ def _with_yaw_spread(v):
     # yaw is not limited to the tilt range
     if isinstance(v, np.ndarray) and v.shape == (3,) and v.dtype == np.float64 and np.isfinite(v[2]):
         v = v.copy()
-        v[2] *= 5.0
+        v[2] *= 5.0 if abs(v[2]) < DBL_MAX / 5.0 else 1.0  # no overflow warning (filterwarnings = error)
     return v
 
 
