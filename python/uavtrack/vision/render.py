@@ -15,12 +15,13 @@ region ``uavtrack.observe`` calls inside the image. Row = n, column = u, as in `
 calibrated with OpenCV, principal point (cx, cy), has u0 = cx + 0.5, n0 = cy + 0.5.)
 
 Anti-aliasing: the textures are sampled from a mip level matched to the ground footprint of a
-pixel at the image centre, and the target's outline is rasterised at ``supersample`` times the
-resolution and area-averaged (its coverage is exact to 1/supersample² of a pixel). Frame
-effects, in this order: motion blur (the clean image averaged over poses spread over
-``exposure_time_s`` centred on t), exposure (a gain on every grey level), Gaussian sensor noise
-(``noise_std`` grey levels, drawn from a generator seeded by (seed, t): the same seed and time
-give the same frame), rounding and saturation to uint8.
+pixel at the image centre; each pixel gets the area of its square covered by the target
+(exactly, from its distance to the edges, for a convex target; by ``supersample`` x
+``supersample`` sub-pixels otherwise). Frame effects, in this order: motion blur (the clean
+image averaged over poses spread over ``exposure_time_s`` centred on t), exposure (a gain on
+every grey level), Gaussian sensor noise (``noise_std`` grey levels, a window of a seeded bank
+of normal samples chosen by (seed, t): the same seed and time give the same frame), rounding and
+saturation to uint8.
 """
 
 from __future__ import annotations
