@@ -352,3 +352,19 @@ def test_render_function_is_a_one_shot_renderer():
                                                                                   exposure=0.8)
     assert np.array_equal(a, b)
     assert vision.render(*pose, camera=ut.Camera(width_px=64, height_px=48, u0_px=32, n0_px=24)).shape == (48, 64)
+
+
+@pytest.mark.parametrize("antialias", ["exact", "supersample"])
+def test_non_convex_and_supersampled_targets_cover_their_area(antialias):
+    """A non-convex target falls back to supersampling; either way the rendered coverage has
+    the projected polygon's area."""
+    l_shape = np.array([[0.3, 0.3, 0], [-0.3, 0.3, 0], [-0.3, 0.1, 0], [0.1, 0.1, 0], [0.1, -0.3, 0], [0.3, -0.3, 0]])
+    for pts in (l_shape, TARGETS["irregular"]):
+        renderer = vision.Renderer(target_points=pts, ground_std=0, target_texture_std=0, noise_std=0,
+                                   antialias=antialias, supersample=8)
+        position, rpy = pose_above(2.0, 10.0, 0.7, 0.4)
+        truth = ut.observe(pts, position, rpy).px
+        assert inside_image(truth)
+        cover = (renderer.render(position, rpy).astype(float) - 90.0) / 110.0
+        area, _ = polygon_area_centroid(truth)
+        assert abs(cover.sum() - abs(area)) < 0.01 * abs(area)
