@@ -42,6 +42,7 @@ def match_rows(measured, truth):
     for k, m in enumerate(measured):
         if np.all(np.isfinite(m)):
             out[k] = int(np.argmin(np.hypot(*(truth - m).T)))
+    assert np.array_equal(out, vision.nearest_rows(measured, truth))
     return out
 
 
@@ -368,3 +369,10 @@ def test_non_convex_and_supersampled_targets_cover_their_area(antialias):
         cover = (renderer.render(position, rpy).astype(float) - 90.0) / 110.0
         area, _ = polygon_area_centroid(truth)
         assert abs(cover.sum() - abs(area)) < 0.01 * abs(area)
+
+
+def test_nearest_rows():
+    truth = np.array([[10.0, 10.0], [50.0, 10.0], [50.0, 40.0]])
+    features = np.array([[50.2, 39.9], [np.nan, np.nan], [10.1, 9.8], [90.0, 90.0]])
+    np.testing.assert_array_equal(vision.nearest_rows(features, truth), [2, -1, 0, 2])
+    np.testing.assert_array_equal(vision.nearest_rows(features, truth, max_px=2.0), [2, -1, 0, -1])

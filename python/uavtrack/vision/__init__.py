@@ -13,7 +13,7 @@ try:
 except ImportError as exc:  # the core package works without OpenCV; only this subpackage needs it
     raise ImportError('uavtrack.vision needs OpenCV: pip install "uavtrack[vision]"') from exc
 
-from uavtrack.vision.frontend import Detection, FrontEnd, FrontEndParams, TrackStatus
+from uavtrack.vision.frontend import Detection, FrontEnd, FrontEndParams, TrackStatus, nearest_rows
 from uavtrack.vision.overlay import draw_detection
 from uavtrack.vision.render import Renderer, RenderParams, render
 
@@ -25,5 +25,6 @@ __all__ = [
     "Renderer",
     "TrackStatus",
     "draw_detection",
+    "nearest_rows",
     "render",
 ]

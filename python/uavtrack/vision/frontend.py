@@ -38,7 +38,7 @@ import numpy as np
 from uavtrack import _core
 from uavtrack.vision._corners import EdgeFit, refine_polygon, signed_area
 
-__all__ = ["Detection", "FrontEnd", "FrontEndParams", "TrackStatus"]
+__all__ = ["Detection", "FrontEnd", "FrontEndParams", "TrackStatus", "nearest_rows"]
 
 
 class TrackStatus(str, enum.Enum):
@@ -798,6 +798,25 @@ def _affine_fit(src: list, dst: list):
     d = (syy * sxv - sxy * syv) / det
     e = (sxx * syv - sxy * sxv) / det
     return a, b, mu - a * mx - b * my, d, e, mv - d * mx - e * my, (mx, my, sxx, sxy, syy, det)
+
+
+def nearest_rows(features_px: Any, truth_px: Any, max_px: float = math.inf) -> np.ndarray:
+    """For each row of ``features_px`` (N x 2, NaN rows allowed) the index of the nearest row of
+    ``truth_px`` (M x 2, e.g. ``uavtrack.observe(points, ...).px``), or -1 for NaN rows and
+    rows further than ``max_px``: to record the true pixels beside the measured ones in the
+    front end's row order (``truth_px[idx]``)."""
+    f = np.asarray(features_px, dtype=float).reshape(-1, 2)
+    tr = np.asarray(truth_px, dtype=float).reshape(-1, 2)
+    out = np.full(len(f), -1)
+    if len(tr) == 0:
+        return out
+    d = np.hypot(f[:, None, 0] - tr[None, :, 0], f[:, None, 1] - tr[None, :, 1])
+    d = np.where(np.isfinite(d), d, np.inf)
+    best = np.argmin(d, axis=1)
+    dmin = d[np.arange(len(f)), best]
+    ok = np.isfinite(dmin) & (dmin <= max_px)
+    out[ok] = best[ok]
+    return out
 
 
 def _threshold_levels(work: np.ndarray) -> list[float]:
