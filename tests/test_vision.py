@@ -46,6 +46,7 @@ def match_rows(measured, truth):
     for k, m in enumerate(measured):
         if np.all(np.isfinite(m)):
             out[k] = int(np.argmin(np.hypot(*(truth - m).T)))
+    assert np.array_equal(out, vision.nearest_rows(measured, truth))
     return out
 
 
@@ -415,3 +416,34 @@ def test_render_function_is_a_one_shot_renderer():
         48,
         64,
     )
+
+
+@pytest.mark.parametrize("antialias", ["exact", "supersample"])
+def test_non_convex_and_supersampled_targets_cover_their_area(antialias):
+    """A non-convex target falls back to supersampling; either way the rendered coverage has
+    the projected polygon's area."""
+    l_shape = np.array(
+        [[0.3, 0.3, 0], [-0.3, 0.3, 0], [-0.3, 0.1, 0], [0.1, 0.1, 0], [0.1, -0.3, 0], [0.3, -0.3, 0]]
+    )
+    for pts in (l_shape, TARGETS["irregular"]):
+        renderer = vision.Renderer(
+            target_points=pts,
+            ground_std=0,
+            target_texture_std=0,
+            noise_std=0,
+            antialias=antialias,
+            supersample=8,
+        )
+        position, rpy = pose_above(2.0, 10.0, 0.7, 0.4)
+        truth = ut.observe(pts, position, rpy).px
+        assert inside_image(truth)
+        cover = (renderer.render(position, rpy).astype(float) - 90.0) / 110.0
+        area, _ = polygon_area_centroid(truth)
+        assert abs(cover.sum() - abs(area)) < 0.01 * abs(area)
+
+
+def test_nearest_rows():
+    truth = np.array([[10.0, 10.0], [50.0, 10.0], [50.0, 40.0]])
+    features = np.array([[50.2, 39.9], [np.nan, np.nan], [10.1, 9.8], [90.0, 90.0]])
+    np.testing.assert_array_equal(vision.nearest_rows(features, truth), [2, -1, 0, 2])
+    np.testing.assert_array_equal(vision.nearest_rows(features, truth, max_px=2.0), [2, -1, 0, -1])
