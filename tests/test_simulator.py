@@ -240,3 +240,24 @@ def test_docs_scenario_table_is_generated_from_the_schema():
     assert path.read_text(encoding="utf-8") == ut.scenario.markdown_table(), (
         "docs/scenario.md is out of date: python -m uavtrack.scenario > docs/scenario.md"
     )
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "message"),
+    [
+        ({"height": "2"}, TypeError, r"^height must be a real number, got str '2'$"),
+        ({"height": True}, TypeError, r"^height must be a real number, got bool True$"),
+        ({"height": 10**400}, ValueError, r"^height = 1000.* does not fit a double$"),
+        ({"camera": None}, TypeError, r"^camera must be a uavtrack.Camera, got NoneType None$"),
+    ],
+)
+def test_wrong_argument_types_give_one_line_naming_the_argument(kwargs, error, message):
+    px = np.array([[70.0, 50], [90, 50], [90, 70], [70, 70]])
+    args = {"rpy": (0, 0, 0), "height": 2.0, **kwargs}
+    with pytest.raises(error, match=message):
+        ut.measure(px, **args)
+
+
+def test_target_points_far_away_are_refused():
+    with pytest.raises(ValueError, match=r"target_points must be within 1e6 m of the origin"):
+        presets.hover(target_points=((1e300, 0, 0), (1e300, 1, 0), (1e300, 0, 1e-9 * 0)))

@@ -9,6 +9,8 @@ Check TargetParams::validate() const noexcept {
   detail::Checker c;
   c.require(points_m.rows() >= 3, "points_m", "at least 3 points", static_cast<double>(points_m.rows()))
       .require(points_m.allFinite(), "points_m", "finite", 0.0)
+      .require(!(points_m.cwiseAbs().maxCoeff() > Scalar(1e6)), "points_m", "within 1e6 m of the origin",
+               points_m.cwiseAbs().maxCoeff())
       .require(points_m.col(2).cwiseAbs().maxCoeff() == 0, "points_m", "on the plane z = 0",
                points_m.col(2).cwiseAbs().maxCoeff())
       .require(static_cast<int>(path) >= 0 && static_cast<int>(path) <= 5, "path",

@@ -49,6 +49,33 @@ from uavtrack.runner import simulate
 from uavtrack.scenario import FIELDS, IRREGULAR, RECTANGLE, Scenario
 from uavtrack.simulation import OUTPUTS, SimulationResult, Simulator, load, simulate_batch
 
+from uavtrack._args import friendly as _friendly  # noqa: E402
+
+# One-line errors (naming the argument) instead of pybind11's list of signatures.
+for _name in (
+    "body_rates_from_euler_rates",
+    "estimate_relative_velocity",
+    "estimate_relative_velocity_from_image",
+    "euler_from_rotation",
+    "euler_rate_matrix",
+    "euler_rates",
+    "interaction_matrix",
+    "measure",
+    "measure_virtual",
+    "observe",
+    "pixel_velocity",
+    "project",
+    "reproject_to_virtual",
+    "reprojection_jacobians",
+    "rotation_from_euler",
+    "tilt_rotation",
+    "virtual_feature_velocities",
+    "wrap_angle",
+    "yaw_rotation",
+):
+    globals()[_name] = _friendly(getattr(_core, _name))
+del _name
+
 Controller = _core.Controller
 
 
