@@ -11,6 +11,7 @@ body frame, ZYX Euler angles ``rpy = (roll, pitch, yaw)`` in rad, SI units, pixe
 from __future__ import annotations
 
 from uavtrack import _core, analysis, presets
+from uavtrack._args import friendly as _friendly
 from uavtrack._core import (
     GRAVITY,
     MAX_FEATURES,
@@ -48,8 +49,6 @@ from uavtrack.analysis import steady_state
 from uavtrack.runner import simulate
 from uavtrack.scenario import FIELDS, IRREGULAR, RECTANGLE, Scenario
 from uavtrack.simulation import OUTPUTS, SimulationResult, Simulator, load, simulate_batch
-
-from uavtrack._args import friendly as _friendly  # noqa: E402
 
 # One-line errors (naming the argument) instead of pybind11's list of signatures.
 for _name in (
