@@ -238,3 +238,18 @@ def test_cli_companion_gives_up_without_a_vehicle(tmp_path, capsys):
         ["companion", "--connect", "udpin:127.0.0.1:0", "--log", str(tmp_path / "no" / "x.json")]
     )
     assert bad.handler(bad) == 3
+
+
+def test_loopback_hover_real_matches_the_in_process_run_with_the_same_sensors():
+    from uavtrack.mavlink.loopback import in_process_equivalent
+
+    scenario = ut.presets.hover_real(duration_s=20)
+    lb = run_loopback(scenario)
+    ref = ut.simulate(in_process_equivalent(scenario))
+    assert lb.status == "ok" and ref.status == "ok"
+    assert np.max(np.abs(lb.result.position - ref.position)) < 0.02
+    a, b = ut.steady_state(lb.result), ut.steady_state(ref)
+    for axis in "xyz":
+        for stat in ("amplitude", "accuracy"):
+            x, y = getattr(a[axis], stat), getattr(b[axis], stat)
+            assert abs(x - y) <= max(0.02 * abs(y), 5e-4), (axis, stat, x, y)

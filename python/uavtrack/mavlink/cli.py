@@ -324,7 +324,7 @@ def run_loopback_cli(args: argparse.Namespace) -> int:
     lb = run_loopback(scenario, camera=args.camera, output=output, autopilot=args.autopilot)
     info = lb.summary()
     if args.compare:
-        info["in_process"] = compare_in_process(lb)
+        info["in_process"] = compare_in_process(lb, args.camera)
     if args.json:
         print(json.dumps(_jsonable(info)))
     else:
@@ -332,15 +332,20 @@ def run_loopback_cli(args: argparse.Namespace) -> int:
     return EXIT_OK if lb.status == "ok" else EXIT_RUN_NOT_OK
 
 
-def compare_in_process(lb: Any) -> dict[str, Any]:
-    """The same scenario run by uavtrack.simulate, and how far the loopback is from it."""
+def compare_in_process(lb: Any, camera: str = "ideal") -> dict[str, Any]:
+    """The same scenario, with the sensors the loopback camera measures
+    (:func:`~uavtrack.mavlink.loopback.in_process_equivalent`), run by uavtrack.simulate, and how
+    far the loopback is from it."""
     import numpy as np
 
     from uavtrack.analysis import steady_state
+    from uavtrack.mavlink.loopback import in_process_equivalent
     from uavtrack.simulation import simulate
 
-    ref = simulate(lb.result.scenario)
-    out: dict[str, Any] = {"status": ref.status}
+    scenario = in_process_equivalent(lb.result.scenario, camera)
+    ref = simulate(scenario)
+    changed = {k: v for k, v in scenario.to_dict().items() if lb.result.scenario.to_dict()[k] != v}
+    out: dict[str, Any] = {"status": ref.status, "sensors_as_the_loopback_camera": changed}
     n = min(len(ref.t), len(lb.result.t))
     out["max_position_difference_m"] = (
         float(np.max(np.abs(ref.position[:n] - lb.result.position[:n]))) if n else None

@@ -28,6 +28,17 @@ from uavtrack.simulation import ARRAY_FIELDS, SimulationResult
 CAMERAS = ("ideal", "noisy")
 
 
+def in_process_equivalent(scenario: Scenario, camera: str = "ideal") -> Scenario:
+    """The scenario as the loopback's built-in camera measures it, for comparing a loopback run
+    with ``uavtrack.simulate``: the loopback camera images the target points only (no ground
+    features) and without latency; "ideal" gives exact features (no pixel or flow noise),
+    "noisy" keeps the scenario's noise (from other random draws, so only statistics compare)."""
+    changes: dict[str, Any] = {"camera_latency_s": 0.0, "ground_features": 0}
+    if camera == "ideal":
+        changes.update(pixel_std_px=0.0, flow_std_px_s=0.0)
+    return scenario.replace(**changes)
+
+
 @dataclass
 class LoopbackResult:
     """One loopback run.
