@@ -261,3 +261,17 @@ def test_wrong_argument_types_give_one_line_naming_the_argument(kwargs, error, m
 def test_target_points_far_away_are_refused():
     with pytest.raises(ValueError, match=r"target_points must be within 1e6 m of the origin"):
         presets.hover(target_points=((1e300, 0, 0), (1e300, 1, 0), (1e300, 0, 1e-9 * 0)))
+
+
+def test_controller_steps_return_typed_results_like_measure():
+    ctl = ut.Controller(presets.hover().to_config())
+    m = ut.observe(np.asarray(ut.RECTANGLE), (0.1, 0.0, -1.8), (0.0, 0.0, 0.2))
+    cmd = ctl.outer_step(m.px, m.px_rate, (0.0, 0.0, 0.2), (0.0, 0.0, 0.0), 1.8)
+    assert isinstance(cmd, ut.OuterStep)
+    assert cmd.thrust > 0 and cmd.attitude_cmd.shape == (3,) and cmd["thrust"] == cmd.thrust
+    # the estimate is the truth (noise-free): UAV 0.1 m north of the target, at 1.8 m
+    np.testing.assert_allclose(cmd.delta_xi[:2], (0.1, 0.0), atol=1e-9)
+    tau = ctl.attitude_step((0.0, 0.0, 0.2), (0.0, 0.0, 0.0), cmd.attitude_cmd)
+    assert isinstance(tau, ut.AttitudeStep) and tau.torque.shape == (3,)
+    with pytest.raises(KeyError):
+        cmd["speed"]

@@ -75,7 +75,7 @@ for _name in (
     globals()[_name] = _friendly(getattr(_core, _name))
 del _name
 
-Controller = _core.Controller
+from uavtrack.controller import AttitudeStep, Controller, OuterStep, PositionStep  # noqa: E402
 
 
 class GainConditionWarning(UserWarning):
@@ -129,7 +129,10 @@ __all__ = [
     "RECTANGLE",
     "STATUS_CODES",
     "Camera",
+    "AttitudeStep",
     "Controller",
+    "OuterStep",
+    "PositionStep",
     "GainConditionWarning",
     "ImageMeasurement",
     "Metrology",
