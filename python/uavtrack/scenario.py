@@ -171,6 +171,17 @@ class _ScenarioMethods:
         """All fields as JSON-friendly values."""
         return {f.name: _jsonable(getattr(self, f.name)) for f in dataclasses.fields(self)}  # type: ignore[arg-type]
 
+    def camera(self) -> _core.Camera:
+        """The scenario's camera (intrinsics and field-of-view switch) as a uavtrack.Camera."""
+        return _core.Camera(
+            focal_px=self.focal_px,  # type: ignore[attr-defined]
+            width_px=self.width_px,  # type: ignore[attr-defined]
+            height_px=self.height_px,  # type: ignore[attr-defined]
+            u0_px=self.u0_px,  # type: ignore[attr-defined]
+            n0_px=self.n0_px,  # type: ignore[attr-defined]
+            enforce_fov=self.enforce_fov,  # type: ignore[attr-defined]
+        )
+
     def estimated_memory_bytes(self) -> float:
         """Bytes the recording of this run takes (every output): see ``record_memory_limit_mb``."""
         return float(_core.estimated_record_bytes(self.to_config()))

@@ -126,11 +126,8 @@ def _target_in_view(base: Scenario, sample: Mapping[str, Any]) -> bool:
         s = base.replace(**sample)
     except (ValueError, TypeError):
         return True  # an invalid draw is reported by the run itself, naming the field
-    camera = _core.Camera(
-        focal_px=s.focal_px, width_px=s.width_px, height_px=s.height_px, u0_px=s.u0_px, n0_px=s.n0_px
-    )
     points = np.asarray(s.target_points)
-    m = _core.observe(points, s.initial_position, s.initial_attitude, camera=camera)
+    m = _core.observe(points, s.initial_position, s.initial_attitude, camera=s.camera())
     px = np.asarray(m.px)
     margin = 10.0
     return bool(

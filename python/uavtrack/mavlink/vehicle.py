@@ -42,14 +42,7 @@ AUTOPILOTS = ("px4", "ardupilot")
 
 def camera_of(scenario: Scenario) -> _core.Camera:
     """The scenario's camera intrinsics and field-of-view switch as a uavtrack.Camera."""
-    return _core.Camera(
-        focal_px=scenario.focal_px,
-        width_px=scenario.width_px,
-        height_px=scenario.height_px,
-        u0_px=scenario.u0_px,
-        n0_px=scenario.n0_px,
-        enforce_fov=scenario.enforce_fov,
-    )
+    return scenario.camera()
 
 
 class LoopbackCamera:

@@ -28,17 +28,6 @@ from uavtrack.vision.render import Renderer
 MAX_GROUND = int(_core.MAX_FEATURES)
 
 
-def _camera(s: Scenario) -> _core.Camera:
-    return _core.Camera(
-        focal_px=s.focal_px,
-        width_px=s.width_px,
-        height_px=s.height_px,
-        u0_px=s.u0_px,
-        n0_px=s.n0_px,
-        enforce_fov=s.enforce_fov,
-    )
-
-
 def _exact_flow(
     camera: _core.Camera, points: np.ndarray, point_velocity: np.ndarray, x: dict[str, Any]
 ) -> np.ndarray:
@@ -60,7 +49,7 @@ def simulate_rendered(
     """Fly ``scenario`` with rendered frames and the marker-free front end (see the module)."""
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario must be a uavtrack.Scenario, got {type(scenario).__name__}")
-    camera = _camera(scenario)
+    camera = scenario.camera()
     points = np.asarray(scenario.target_points, dtype=float)
     n = len(points)
     renderer = (
