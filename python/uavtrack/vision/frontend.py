@@ -307,6 +307,29 @@ class _Candidate:
     score: float
 
 
+@dataclass
+class _LkTracks:
+    """Lucas-Kanade from the last frame: the corners' (OpenCV pixels, NaN when not tracked) and
+    the ground features' (``ground_prev`` -> ``ground_next``)."""
+
+    corners: np.ndarray
+    corners_ok: np.ndarray
+    ground_prev: np.ndarray
+    ground_next: np.ndarray
+    ground_ok: np.ndarray
+
+
+@dataclass
+class _CornerStep:
+    """The corners of this frame (OpenCV pixels, in their rows): the edge fit (None when no
+    target), the estimate, which are measured, and the prediction (NaN when none)."""
+
+    fit: EdgeFit | None
+    corners: np.ndarray
+    measured: np.ndarray
+    predicted: np.ndarray
+
+
 class FrontEnd:
     """Finds the target in grey frames, tracks its corners and ground features, measures optic flow.
 
@@ -354,17 +377,9 @@ class FrontEnd:
         """One frame: ``image`` a uint8 array (H, W) grey, or (H, W, 3|4) colour (converted),
         with H, W = camera.height_px, width_px; ``t`` its time (s), increasing."""
         gray = self._gray(image)
-        try:
-            t = float(t)
-        except (TypeError, ValueError):
-            raise TypeError(f"t must be a number, got {t!r}") from None
-        if not math.isfinite(t):
-            raise ValueError(f"t must be finite, got {t!r}")
-        if t <= self._prev_t:
-            raise ValueError(f"t must increase from frame to frame: got t = {t!r} after {self._prev_t!r}")
+        t = self._check_time(t)
         p = self.params
         dt = t - self._prev_t
-        imgf = gray  # the edge profiles interpolate the uint8 frame directly
         brightness = float(cv2.mean(gray)[0])
         events: list[str] = []
         if (
@@ -373,93 +388,162 @@ class FrontEnd:
             and abs(brightness / self._prev_brightness - 1.0) > p.illumination_change
         ):
             events.append("illumination_change")
-
-        # 1. Lucas-Kanade on the corners and the ground features together
-        n_c = len(self._corners)
         prev_corners = self._corners.copy()
-        lk_c = np.full((n_c, 2), np.nan)
-        lk_ok_c = np.zeros(n_c, bool)
-        ground_prev = self._ground
-        ground_next = np.zeros((0, 2), np.float32)
-        ground_ok = np.zeros(0, bool)
-        if self._prev is not None and (n_c or len(ground_prev)):
-            pts = np.vstack([prev_corners.astype(np.float32), ground_prev]).reshape(-1, 1, 2)
-            nxt, st, err = cv2.calcOpticalFlowPyrLK(
-                self._prev,
-                gray,
-                pts,
-                None,
-                winSize=(p.lk_window_px, p.lk_window_px),
-                maxLevel=p.lk_levels,
-                criteria=self._criteria,
-            )
-            nxt = nxt.reshape(-1, 2).astype(np.float64)
-            err = err.ravel()
-            found = st.ravel() == 1
-            # the patch error rises for every point at an illumination change: compare each with the
-            # frame's median too
-            limit = max(p.lk_max_error, 4.0 * _median(err[found].tolist())) if found.any() else p.lk_max_error
-            ok = found & (err <= limit) & self._inside(nxt, 0.0)
-            lk_c, lk_ok_c = nxt[:n_c], ok[:n_c]
-            ground_next, ground_ok = nxt[n_c:], ok[n_c:]
-
-        # 2. the target's corners
-        fit: EdgeFit | None = None
-        if n_c:
-            predicted = self._predict(prev_corners, lk_c, lk_ok_c, ground_prev, ground_next, ground_ok)
-            fit = self._refine(imgf, predicted, passes=1)
-            measured = fit.corner_ok & ~_outliers(prev_corners, fit.corners, fit.corner_ok, _RIGID_TOL_PX)
-            if measured.any() and not measured.all():
-                # second attempt: the missing corners where the measured ones' motion puts them
-                motion = _fit_motion(prev_corners[measured], fit.corners[measured])
-                retry = np.where(measured[:, None], fit.corners, motion(prev_corners))
-                fit2 = self._refine(imgf, retry, passes=2)
-                ok2 = fit2.corner_ok & ~_outliers(prev_corners, fit2.corners, fit2.corner_ok, _RIGID_TOL_PX)
-                if ok2.sum() > measured.sum():
-                    fit, predicted, measured = fit2, retry, ok2
-            corners = np.where(measured[:, None], fit.corners, predicted)
-            if not measured.all():
-                # corners seen in the image but not found: after a few such frames (or none
-                # measured at all), try a full detection that keeps the rows
-                # (only while the whole polygon is in view: a detection needs all its corners)
-                measurable = self._inside(corners, p.border_margin_px + p.edge_search_px)
-                hidden = np.any(~measured) and bool(measurable.all())
-                self._not_found_frames = self._not_found_frames + 1 if hidden else 0
-                if not measured.any() or self._not_found_frames > p.redetect_after_frames:
-                    events.append("detection")
-                    cand = self._detect(gray, imgf, None)
-                    if cand is not None:
-                        order = self._match_rows(cand.corners, corners)
-                        if order is None:  # not where the rows were: a new identity
-                            events.append("identity_reset")
-                            corners = _canonical(cand.corners)
-                            order = _order_of(cand.corners, corners)
-                            predicted = np.full_like(corners, np.nan)
-                            self._measured = np.zeros(len(corners), bool)  # no flow this frame
-                        fit = _reorder(cand.fit, order)
-                        corners = fit.corners
-                        measured = np.ones(len(corners), bool)
-                        self._not_found_frames = 0
-            else:
-                self._not_found_frames = 0
+        lk = self._track_lk(gray, prev_corners)
+        if len(prev_corners):
+            step = self._track_corners(gray, prev_corners, lk, events)
         else:
-            events.append("detection")
-            cand = self._detect(gray, imgf, None if self._ever else self.params.roi_px)
-            if cand is not None:
-                if self._ever:
-                    events.append("identity_reset")  # the rows were given up: they start anew
-                corners = _canonical(cand.corners)
-                order = _order_of(cand.corners, corners)
-                fit = _reorder(cand.fit, order)
-                self._polarity = cand.polarity
-                measured = np.ones(len(corners), bool)
-                predicted = np.full_like(corners, np.nan)
-            else:
-                corners = np.zeros((0, 2))
-                measured = np.zeros(0, bool)
-                predicted = corners
+            step = self._search(gray, events)
+        n = len(step.corners)
+        status, lost, n_meas = self._update_status(step.corners, step.measured)
+        edge_step, edge_width = self._edge_statistics(step.fit, n_meas, events)
+        features = np.where(step.measured[:, None], step.corners, np.nan) if n else np.zeros((0, 2))
+        flow = self._corner_flow(step, prev_corners, lk, dt)
+        # 4. ground features
+        g_px, g_flow, g_lost, keep = self._ground_tracks(
+            lk.ground_prev, lk.ground_next, lk.ground_ok, step.corners, dt
+        )
+        g_added = self._replenish(gray, keep, step.corners if n else None)
+        self._remember(step, gray, t, brightness)
+        predicted = step.predicted
+        return Detection(
+            t=t,
+            status=status,
+            features_px=features + 0.5,
+            flow_px=flow,
+            predicted_px=predicted + 0.5 if len(predicted) else np.zeros((0, 2)),
+            lost=lost,
+            ground_features_px=g_px + 0.5,
+            ground_flow_px=g_flow,
+            ground_lost=g_lost,
+            ground_added=g_added,
+            events=tuple(events),
+            brightness=brightness,
+            edge_step=edge_step,
+            edge_width_px=edge_width,
+        )
 
-        # 3. status and per-corner reasons
+    # -- the steps of process() -----------------------------------------------------------------
+    def _check_time(self, t: Any) -> float:
+        """``t`` as a float: a finite number later than the last frame's."""
+        try:
+            t = float(t)
+        except (TypeError, ValueError):
+            raise TypeError(f"t must be a number, got {t!r}") from None
+        if not math.isfinite(t):
+            raise ValueError(f"t must be finite, got {t!r}")
+        if t <= self._prev_t:
+            raise ValueError(f"t must increase from frame to frame: got t = {t!r} after {self._prev_t!r}")
+        return t
+
+    def _track_lk(self, gray: np.ndarray, prev_corners: np.ndarray) -> _LkTracks:
+        """Step 1: Lucas-Kanade on the last corners and the ground features together."""
+        p = self.params
+        n_c = len(prev_corners)
+        lk = _LkTracks(
+            corners=np.full((n_c, 2), np.nan),
+            corners_ok=np.zeros(n_c, bool),
+            ground_prev=self._ground,
+            ground_next=np.zeros((0, 2), np.float32),
+            ground_ok=np.zeros(0, bool),
+        )
+        if self._prev is None or not (n_c or len(lk.ground_prev)):
+            return lk
+        pts = np.vstack([prev_corners.astype(np.float32), lk.ground_prev]).reshape(-1, 1, 2)
+        nxt, st, err = cv2.calcOpticalFlowPyrLK(
+            self._prev,
+            gray,
+            pts,
+            None,
+            winSize=(p.lk_window_px, p.lk_window_px),
+            maxLevel=p.lk_levels,
+            criteria=self._criteria,
+        )
+        nxt = nxt.reshape(-1, 2).astype(np.float64)
+        err = err.ravel()
+        found = st.ravel() == 1
+        # the patch error rises for every point at an illumination change: compare each with the
+        # frame's median too
+        limit = max(p.lk_max_error, 4.0 * _median(err[found].tolist())) if found.any() else p.lk_max_error
+        ok = found & (err <= limit) & self._inside(nxt, 0.0)
+        lk.corners, lk.corners_ok = nxt[:n_c], ok[:n_c]
+        lk.ground_next, lk.ground_ok = nxt[n_c:], ok[n_c:]
+        return lk
+
+    def _track_corners(
+        self, gray: np.ndarray, prev_corners: np.ndarray, lk: _LkTracks, events: list[str]
+    ) -> _CornerStep:
+        """Step 2 with rows: refine the predicted corners, retry the missing ones from the
+        measured ones' motion, and re-detect when tracking has degraded."""
+        predicted = self._predict(
+            prev_corners, lk.corners, lk.corners_ok, lk.ground_prev, lk.ground_next, lk.ground_ok
+        )
+        fit = self._refine(gray, predicted, passes=1)
+        measured = fit.corner_ok & ~_outliers(prev_corners, fit.corners, fit.corner_ok, _RIGID_TOL_PX)
+        if measured.any() and not measured.all():
+            # second attempt: the missing corners where the measured ones' motion puts them
+            motion = _fit_motion(prev_corners[measured], fit.corners[measured])
+            retry = np.where(measured[:, None], fit.corners, motion(prev_corners))
+            fit2 = self._refine(gray, retry, passes=2)
+            ok2 = fit2.corner_ok & ~_outliers(prev_corners, fit2.corners, fit2.corner_ok, _RIGID_TOL_PX)
+            if ok2.sum() > measured.sum():
+                fit, predicted, measured = fit2, retry, ok2
+        step = _CornerStep(fit, np.where(measured[:, None], fit.corners, predicted), measured, predicted)
+        if measured.all():
+            self._not_found_frames = 0
+            return step
+        # corners seen in the image but not found: after a few such frames (or none measured
+        # at all), try a full detection that keeps the rows (only while the whole polygon is in
+        # view: a detection needs all its corners)
+        p = self.params
+        measurable = self._inside(step.corners, p.border_margin_px + p.edge_search_px)
+        hidden = np.any(~measured) and bool(measurable.all())
+        self._not_found_frames = self._not_found_frames + 1 if hidden else 0
+        if not measured.any() or self._not_found_frames > p.redetect_after_frames:
+            self._redetect_rows(gray, step, events)
+        return step
+
+    def _redetect_rows(self, gray: np.ndarray, step: _CornerStep, events: list[str]) -> None:
+        """A full detection that takes the rows of ``step`` (updated in place when found); a
+        target elsewhere gets a new identity."""
+        events.append("detection")
+        cand = self._detect(gray, gray, None)
+        if cand is None:
+            return
+        order = self._match_rows(cand.corners, step.corners)
+        if order is None:  # not where the rows were: a new identity
+            events.append("identity_reset")
+            step.corners = _canonical(cand.corners)
+            order = _order_of(cand.corners, step.corners)
+            step.predicted = np.full_like(step.corners, np.nan)
+            self._measured = np.zeros(len(step.corners), bool)  # no flow this frame
+        step.fit = _reorder(cand.fit, order)
+        step.corners = step.fit.corners
+        step.measured = np.ones(len(step.corners), bool)
+        self._not_found_frames = 0
+
+    def _search(self, gray: np.ndarray, events: list[str]) -> _CornerStep:
+        """Step 2 without rows: a full detection (in the ROI until a target has been seen)."""
+        events.append("detection")
+        cand = self._detect(gray, gray, None if self._ever else self.params.roi_px)
+        if cand is None:
+            corners = np.zeros((0, 2))
+            return _CornerStep(None, corners, np.zeros(0, bool), corners)
+        if self._ever:
+            events.append("identity_reset")  # the rows were given up: they start anew
+        corners = _canonical(cand.corners)
+        order = _order_of(cand.corners, corners)
+        self._polarity = cand.polarity
+        return _CornerStep(
+            _reorder(cand.fit, order), corners, np.ones(len(corners), bool), np.full_like(corners, np.nan)
+        )
+
+    def _update_status(
+        self, corners: np.ndarray, measured: np.ndarray
+    ) -> tuple[TrackStatus, tuple[str, ...], int]:
+        """Step 3: the status, the per-corner reasons and the measured count; updates the
+        acquired / lost bookkeeping."""
+        p = self.params
         n = len(corners)
         # a corner whose edge profiles would cross the border cannot be measured: "left_frame"
         measurable = self._inside(corners, p.border_margin_px + p.edge_search_px) if n else np.zeros(0, bool)
@@ -488,60 +572,51 @@ class FrontEnd:
             self._lost_frames += 1
         else:
             self._lost_frames = 0
-        # edge statistics and motion blur
+        return status, lost, n_meas
+
+    def _edge_statistics(self, fit: EdgeFit | None, n_meas: int, events: list[str]) -> tuple[float, float]:
+        """The median edge step and width (NaN without measured edges); tracks the step and
+        reports motion blur."""
         edge_step = edge_width = math.nan
-        if fit is not None and n_meas:
-            good = fit.edge_ok & np.isfinite(fit.edge_contrast)
-            if good.any():
-                edge_step = _median(fit.edge_contrast[good].tolist())
-                edge_width = _median(fit.edge_width[good].tolist())
-                self._edge_step = (
-                    edge_step
-                    if not math.isfinite(self._edge_step)
-                    else (0.7 * self._edge_step + 0.3 * edge_step)
-                )
-                if edge_width > p.blur_width_px:
-                    events.append("motion_blur")
+        if fit is None or not n_meas:
+            return edge_step, edge_width
+        good = fit.edge_ok & np.isfinite(fit.edge_contrast)
+        if good.any():
+            edge_step = _median(fit.edge_contrast[good].tolist())
+            edge_width = _median(fit.edge_width[good].tolist())
+            self._edge_step = (
+                edge_step if not math.isfinite(self._edge_step) else (0.7 * self._edge_step + 0.3 * edge_step)
+            )
+            if edge_width > self.params.blur_width_px:
+                events.append("motion_blur")
+        return edge_step, edge_width
 
-        # flow of the corners measured in both frames
-        features = np.where(measured[:, None], corners, np.nan) if n else np.zeros((0, 2))
+    def _corner_flow(
+        self, step: _CornerStep, prev_corners: np.ndarray, lk: _LkTracks, dt: float
+    ) -> np.ndarray:
+        """Step 5: flow (px/s) of the corners measured in both frames, NaN for the others."""
+        n = len(step.corners)
         flow = np.full((n, 2), np.nan)
-        if n and n == n_c and self._prev is not None:
-            both = measured & self._measured
-            if p.corner_flow == "lk":
-                both &= lk_ok_c
-                flow[both] = (lk_c[both] - prev_corners[both]) / dt
+        if n and n == len(prev_corners) and self._prev is not None:
+            both = step.measured & self._measured
+            if self.params.corner_flow == "lk":
+                both &= lk.corners_ok
+                flow[both] = (lk.corners[both] - prev_corners[both]) / dt
             else:
-                flow[both] = (corners[both] - prev_corners[both]) / dt
+                flow[both] = (step.corners[both] - prev_corners[both]) / dt
+        return flow
 
-        # 4. ground features
-        g_px, g_flow, g_lost, keep = self._ground_tracks(ground_prev, ground_next, ground_ok, corners, dt)
-        g_added = self._replenish(gray, keep, corners if n else None)
-
-        # 5. remember
-        if n and self._lost_frames > p.max_lost_frames:
+    def _remember(self, step: _CornerStep, gray: np.ndarray, t: float, brightness: float) -> None:
+        """Keep this frame's rows and frame for the next one (the rows are given up after
+        ``max_lost_frames`` lost frames)."""
+        corners, measured = step.corners, step.measured
+        if len(corners) and self._lost_frames > self.params.max_lost_frames:
             corners, measured = np.zeros((0, 2)), np.zeros(0, bool)  # give up the rows: search again
         self._corners = corners
         self._measured = measured
         self._prev = gray
         self._prev_t = t
         self._prev_brightness = brightness
-        return Detection(
-            t=t,
-            status=status,
-            features_px=features + 0.5,
-            flow_px=flow,
-            predicted_px=predicted + 0.5 if len(predicted) else np.zeros((0, 2)),
-            lost=lost,
-            ground_features_px=g_px + 0.5,
-            ground_flow_px=g_flow,
-            ground_lost=g_lost,
-            ground_added=g_added,
-            events=tuple(events),
-            brightness=brightness,
-            edge_step=edge_step,
-            edge_width_px=edge_width,
-        )
 
     # -- pieces ---------------------------------------------------------------------------------
     def _gray(self, image: Any) -> np.ndarray:
