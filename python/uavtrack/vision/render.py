@@ -89,59 +89,9 @@ class RenderParams:
 
     def validate(self) -> None:
         """Raise ValueError naming the first invalid field and its value."""
-        checks = [
-            (
-                "seed",
-                isinstance(self.seed, (int, np.integer))
-                and not isinstance(self.seed, bool)
-                and self.seed >= 0,
-                "a non-negative integer",
-            ),
-            ("ground_std", _finite(self.ground_std) and self.ground_std >= 0, ">= 0"),
-            (
-                "ground_patch_weight",
-                _finite(self.ground_patch_weight) and 0 <= self.ground_patch_weight <= 1,
-                "in [0, 1]",
-            ),
-            (
-                "ground_patch_scale_m",
-                _finite(self.ground_patch_scale_m) and self.ground_patch_scale_m > 0,
-                "> 0",
-            ),
-            ("ground_texel_m", _finite(self.ground_texel_m) and self.ground_texel_m > 0, "> 0"),
-            (
-                "ground_tile_texels",
-                isinstance(self.ground_tile_texels, (int, np.integer))
-                and 16 <= self.ground_tile_texels <= 8192
-                and (self.ground_tile_texels & (self.ground_tile_texels - 1)) == 0,
-                "a power of two in [16, 8192]",
-            ),
-            ("ground_scales_m", all(_finite(s) and s > 0 for s in self.ground_scales_m), "positive lengths"),
-            ("target_texture_std", _finite(self.target_texture_std) and self.target_texture_std >= 0, ">= 0"),
-            (
-                "target_texture_scale_m",
-                _finite(self.target_texture_scale_m) and self.target_texture_scale_m > 0,
-                "> 0",
-            ),
-            ("target_texel_m", _finite(self.target_texel_m) and self.target_texel_m > 0, "> 0"),
-            ("noise_std", _finite(self.noise_std) and self.noise_std >= 0, ">= 0"),
-            ("exposure", _finite(self.exposure) and self.exposure > 0, "> 0"),
-            ("exposure_time_s", _finite(self.exposure_time_s) and self.exposure_time_s >= 0, ">= 0"),
-            (
-                "max_blur_samples",
-                isinstance(self.max_blur_samples, (int, np.integer)) and 2 <= self.max_blur_samples <= 256,
-                "an integer in [2, 256]",
-            ),
-            (
-                "supersample",
-                isinstance(self.supersample, (int, np.integer)) and 1 <= self.supersample <= 16,
-                "an integer in [1, 16]",
-            ),
-            ("antialias", self.antialias in ("exact", "supersample"), '"exact" or "supersample"'),
-        ]
-        for name in ("ground_mean", "target_contrast", "sky"):
-            checks.append((name, _finite(getattr(self, name)), "finite"))
-        for name, ok, requirement in checks:
+        # every check is evaluated before the first failure is reported
+        results = [(name, check(getattr(self, name)), requirement) for name, check, requirement in _CHECKS]
+        for name, ok, requirement in results:
             if not ok:
                 raise ValueError(f"RenderParams.{name} must be {requirement}, got {getattr(self, name)!r}")
 
@@ -151,6 +101,50 @@ def _finite(x: Any) -> bool:
         return bool(np.isfinite(float(x)))
     except (TypeError, ValueError):
         return False
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, (int, np.integer))
+
+
+def _int_in(lo: int, hi: int) -> Any:
+    return lambda x: _is_int(x) and lo <= x <= hi
+
+
+def _nonneg(x: Any) -> bool:
+    return _finite(x) and x >= 0
+
+
+def _positive(x: Any) -> bool:
+    return _finite(x) and x > 0
+
+
+def _power_of_two_tile(x: Any) -> bool:
+    return _is_int(x) and 16 <= x <= 8192 and (x & (x - 1)) == 0
+
+
+# RenderParams.validate: (field, check, requirement), in the order they are reported
+_CHECKS: tuple[tuple[str, Any, str], ...] = (
+    ("seed", lambda x: _is_int(x) and not isinstance(x, bool) and x >= 0, "a non-negative integer"),
+    ("ground_std", _nonneg, ">= 0"),
+    ("ground_patch_weight", lambda x: _finite(x) and 0 <= x <= 1, "in [0, 1]"),
+    ("ground_patch_scale_m", _positive, "> 0"),
+    ("ground_texel_m", _positive, "> 0"),
+    ("ground_tile_texels", _power_of_two_tile, "a power of two in [16, 8192]"),
+    ("ground_scales_m", lambda x: all(_finite(s) and s > 0 for s in x), "positive lengths"),
+    ("target_texture_std", _nonneg, ">= 0"),
+    ("target_texture_scale_m", _positive, "> 0"),
+    ("target_texel_m", _positive, "> 0"),
+    ("noise_std", _nonneg, ">= 0"),
+    ("exposure", _positive, "> 0"),
+    ("exposure_time_s", _nonneg, ">= 0"),
+    ("max_blur_samples", _int_in(2, 256), "an integer in [2, 256]"),
+    ("supersample", _int_in(1, 16), "an integer in [1, 16]"),
+    ("antialias", lambda x: x in ("exact", "supersample"), '"exact" or "supersample"'),
+    ("ground_mean", _finite, "finite"),
+    ("target_contrast", _finite, "finite"),
+    ("sky", _finite, "finite"),
+)
 
 
 def _vector(value: Any, name: str, size: int = 3) -> np.ndarray:
