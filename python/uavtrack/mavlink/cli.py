@@ -213,7 +213,7 @@ class _VideoFrames:
 
 def run_companion_cli(args: argparse.Namespace) -> int:
     """Handler of ``uavtrack companion``."""
-    from uavtrack import flight, presets
+    from uavtrack import presets
 
     if args.log is not None and (why := _check_output(args.log)):
         _error(why)
@@ -228,32 +228,10 @@ def run_companion_cli(args: argparse.Namespace) -> int:
     except ImportError as exc:
         _error(str(exc))
         return EXIT_MISSING_EXTRA
-    front_end = None
-    if args.video is not None:
-        try:
-            import cv2  # noqa: F401
-
-            from uavtrack.vision import FrontEnd  # type: ignore[attr-defined]
-        except ImportError as exc:
-            _error(f"--video needs OpenCV and uavtrack.vision ({exc})")
-            return EXIT_MISSING_EXTRA
-        try:
-            frames: Any = _VideoFrames(args.video, flight.ImageFrame)
-        except OSError as exc:
-            _error(str(exc))
-            return EXIT_IO
-        from uavtrack.mavlink.vehicle import camera_of
-
-        front_end = FrontEnd(camera=camera_of(scenario), expected_corners=len(scenario.target_points))
-        clock = "local"
-    else:
-        try:
-            stream = sys.stdin if args.features == "-" else open(args.features, encoding="utf-8")  # noqa: SIM115
-        except OSError as exc:
-            _error(f"--features {args.features}: {exc.strerror or exc}")
-            return EXIT_IO
-        frames = _JsonLineFrames(stream, flight.Frame)
-        clock = "vehicle"
+    opened = _companion_input(args, scenario)
+    if isinstance(opened, int):
+        return opened
+    frames, front_end, clock, stream = opened
     try:
         config = CompanionConfig(
             connect=args.connect,
@@ -284,8 +262,44 @@ def run_companion_cli(args: argparse.Namespace) -> int:
         return 130
     finally:
         companion.conn.close()
-        if args.video is None and stream is not sys.stdin:
+        if stream is not None and stream is not sys.stdin:
             stream.close()
+    return _companion_summary(args, report, frames)
+
+
+def _companion_input(args: argparse.Namespace, scenario: Any) -> int | tuple[Any, Any, str, Any]:
+    """The frames of ``uavtrack companion`` (a video through the front end, or JSON lines of
+    features): (frames, front end or None, frame clock, the JSON stream or None), or an exit
+    code after an error message."""
+    from uavtrack import flight
+
+    if args.video is None:
+        try:
+            stream = sys.stdin if args.features == "-" else open(args.features, encoding="utf-8")  # noqa: SIM115
+        except OSError as exc:
+            _error(f"--features {args.features}: {exc.strerror or exc}")
+            return EXIT_IO
+        return _JsonLineFrames(stream, flight.Frame), None, "vehicle", stream
+    try:
+        import cv2  # noqa: F401
+
+        from uavtrack.vision import FrontEnd  # type: ignore[attr-defined]
+    except ImportError as exc:
+        _error(f"--video needs OpenCV and uavtrack.vision ({exc})")
+        return EXIT_MISSING_EXTRA
+    try:
+        frames: Any = _VideoFrames(args.video, flight.ImageFrame)
+    except OSError as exc:
+        _error(str(exc))
+        return EXIT_IO
+    from uavtrack.mavlink.vehicle import camera_of
+
+    front_end = FrontEnd(camera=camera_of(scenario), expected_corners=len(scenario.target_points))
+    return frames, front_end, "local", None
+
+
+def _companion_summary(args: argparse.Namespace, report: Any, frames: Any) -> int:
+    """Write the report of ``uavtrack companion`` (--log, stdout) and return the exit code."""
     info = report.to_dict()
     if getattr(frames, "error", None):
         info["input_error"] = frames.error

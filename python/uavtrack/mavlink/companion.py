@@ -101,7 +101,25 @@ class CompanionConfig:
             raise ValueError(f"frame_clock must be 'vehicle' or 'local', got {self.frame_clock!r}")
         if not (math.isfinite(self.hover_throttle) and 0 < self.hover_throttle <= 1):
             raise ValueError(f"hover_throttle must be in (0, 1], got {self.hover_throttle}")
-        for name in (
+        for names, ok, requirement in _CONFIG_CHECKS:
+            for name in names:
+                value = getattr(self, name)
+                if not ok(value):
+                    raise ValueError(f"{name} must be {requirement}, got {value!r}")
+
+
+def _is_int(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, int)
+
+
+def _finite_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and math.isfinite(value)
+
+
+# CompanionConfig.__post_init__: (fields, check, requirement), in the order they are checked
+_CONFIG_CHECKS: tuple[tuple[tuple[str, ...], Callable[[Any], bool], str], ...] = (
+    (
+        (
             "duration_s",
             "connect_timeout_s",
             "vehicle_timeout_s",
@@ -110,22 +128,22 @@ class CompanionConfig:
             "max_gap_s",
             "max_latency_s",
             "heartbeat_period_s",
-        ):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-        for name in ("imu_wait_s", "max_offset_s", "range_max_age_s"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-        for name in ("max_frames", "max_messages"):
-            value = getattr(self, name)
-            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
-                raise ValueError(f"{name} must be None or an integer >= 1, got {value!r}")
-        for name in ("source_system", "source_component"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 255:
-                raise ValueError(f"{name} must be an integer in [1, 255], got {value!r}")
+        ),
+        lambda v: _finite_number(v) and v > 0,
+        "finite and > 0",
+    ),
+    (
+        ("imu_wait_s", "max_offset_s", "range_max_age_s"),
+        lambda v: _finite_number(v) and v >= 0,
+        "finite and >= 0",
+    ),
+    (
+        ("max_frames", "max_messages"),
+        lambda v: v is None or (_is_int(v) and v >= 1),
+        "None or an integer >= 1",
+    ),
+    (("source_system", "source_component"), lambda v: _is_int(v) and 1 <= v <= 255, "an integer in [1, 255]"),
+)
 
 
 @dataclass(frozen=True)
@@ -471,31 +489,13 @@ class Companion:
     def _process(self, frame: Any, front_end: Any) -> bool:
         """One frame; False when the run must stop."""
         taken = time.monotonic()
-        cfg = self.config
-        if isinstance(frame, flight.ImageFrame):
-            if front_end is None:
-                raise TypeError("an ImageFrame needs a front_end with process(image, t)")
-            seen = front_end.process(frame.image, frame.exposure_time_s)
-            features, flow = seen.features_px, seen.flow_px
-        else:
-            features, flow = frame.features_px, frame.flow_px
-        exposure, arrival = frame.exposure_time_s, frame.arrival_time_s
-        if cfg.frame_clock == "local":
-            if not self._clock.valid:
-                self._drop("no_clock")
-                return True
-            exposure = self._clock.to_vehicle(exposure)
-            arrival = None if arrival is None else self._clock.to_vehicle(arrival)
-        # The ATTITUDE of this exposure may still be in the socket or on its way: wait for a
-        # sample at or after the exposure (up to imu_wait_s) before settling for an older one.
-        self._drain()
-        deadline = time.monotonic() + cfg.imu_wait_s
-        while _should_wait(self._imu.peek(exposure, arrival)):
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                break
-            self.conn.select(remaining)
-            self._drain()
+        features, flow = _measure(frame, front_end)
+        times = self._vehicle_times(frame)
+        if times is None:
+            self._drop("no_clock")
+            return True
+        exposure, arrival = times
+        self._wait_for_imu(exposure, arrival)
         pairing = self._imu.pair(exposure, arrival)
         if not pairing.ok:
             self._drop(pairing.status)
@@ -518,7 +518,53 @@ class Companion:
         if step.status != "ok":
             self._drop("no_altimeter")
             return True
+        verdict = self._tracking_verdict(step, exposure)
+        if verdict is not None:
+            return verdict
+        if self.config.output == "attitude":
+            self._drain()  # a HEARTBEAT with a new mode may have come while this frame was computed
+            if not self._mode_ok():
+                return False
+            self._send_attitude(step, exposure)
+        elif not self._send_landing_target(step, exposure, pairing.rpy):
+            return True
+        sent = time.monotonic()
+        self.report.command_exposure_s.append(exposure)
+        self.report.command_wall_s.append(sent - self._start)
+        self.report.step_time_s.append(sent - taken)
+        if self._first_command_t is None:
+            self._first_command_t = exposure
+        return True
+
+    def _vehicle_times(self, frame: Any) -> tuple[float, float | None] | None:
+        """The frame's exposure and arrival times on the vehicle clock; None while a local
+        frame clock cannot be mapped yet."""
+        exposure, arrival = frame.exposure_time_s, frame.arrival_time_s
+        if self.config.frame_clock == "local":
+            if not self._clock.valid:
+                return None
+            exposure = self._clock.to_vehicle(exposure)
+            arrival = None if arrival is None else self._clock.to_vehicle(arrival)
+        return exposure, arrival
+
+    def _wait_for_imu(self, exposure: float, arrival: float | None) -> None:
+        """The ATTITUDE of this exposure may still be in the socket or on its way: wait for a
+        sample at or after the exposure (up to imu_wait_s) before settling for an older one."""
+        self._drain()
+        deadline = time.monotonic() + self.config.imu_wait_s
+        while _should_wait(self._imu.peek(exposure, arrival)):
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                break
+            self.conn.select(remaining)
+            self._drain()
+
+    def _tracking_verdict(self, step: Any, exposure: float) -> bool | None:
+        """Before the first sighting and after a loss beyond the hold time: what ``_process``
+        returns instead of sending (True: drop the frame, False: stop), or None to send."""
+        cfg = self.config
         if not self._controller.ever_tracked:
+            assert self._first_frame_t is not None
             if exposure - self._first_frame_t > cfg.acquire_timeout_s:
                 self._event("target_not_acquired", f"not seen within {cfg.acquire_timeout_s:g} s")
                 self._stop("target_not_acquired")
@@ -537,20 +583,7 @@ class Companion:
             )
             self._stop("vision_lost")
             return False
-        if cfg.output == "attitude":
-            self._drain()  # a HEARTBEAT with a new mode may have come while this frame was computed
-            if not self._mode_ok():
-                return False
-            self._send_attitude(step, exposure)
-        elif not self._send_landing_target(step, exposure, pairing.rpy):
-            return True
-        sent = time.monotonic()
-        self.report.command_exposure_s.append(exposure)
-        self.report.command_wall_s.append(sent - self._start)
-        self.report.step_time_s.append(sent - taken)
-        if self._first_command_t is None:
-            self._first_command_t = exposure
-        return True
+        return None
 
     def _target_ids(self) -> tuple[int, int]:
         assert self._target is not None
@@ -604,6 +637,16 @@ class Companion:
             int(lt.position_valid),
         )
         return True
+
+
+def _measure(frame: Any, front_end: Any) -> tuple[Any, Any]:
+    """The features and flow of a frame: its own, or the front end's from its image."""
+    if isinstance(frame, flight.ImageFrame):
+        if front_end is None:
+            raise TypeError("an ImageFrame needs a front_end with process(image, t)")
+        seen = front_end.process(frame.image, frame.exposure_time_s)
+        return seen.features_px, seen.flow_px
+    return frame.features_px, frame.flow_px
 
 
 def _should_wait(pairing: Any) -> bool:
