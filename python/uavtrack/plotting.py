@@ -13,7 +13,7 @@ from the principal point (0 = image centre). The axis labels say which.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -268,9 +268,19 @@ def animate_camera(
     run in 10 s); the title of every frame says so. Pixels: the real panel has its origin at
     the image's top-left corner, the virtual panel at the image centre (principal point); the
     axis labels say which. Written atomically (``uavtrack._io``). Returns ``path``."""
-    from pathlib import Path
-
     plt = _pyplot()
+    suffix = _animation_format(path, fps, speedup)
+    step = max(1, round(speedup / (fps * (result.t[1] - result.t[0])))) if len(result.t) > 1 else 1
+    fig, draw = _camera_figure(plt, result, speedup)
+    images = _blit_frames(fig, draw, range(0, len(result.t), step), dpi)
+    plt.close(fig)
+    _write_animation(images, path, suffix, fps)
+    return path
+
+
+def _animation_format(path: str, fps: float, speedup: float) -> str:
+    """Check the arguments of :func:`animate_camera`; the file's suffix (".gif" or ".mp4")."""
+    from pathlib import Path
 
     if not (np.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be finite and > 0, got {fps}")
@@ -281,15 +291,20 @@ def animate_camera(
         raise ValueError(f"path must end in .gif or .mp4, got {path!r}")
     if suffix == ".mp4":
         try:
-            import imageio_ffmpeg
+            import imageio_ffmpeg  # noqa: F401
         except ImportError:
             raise ImportError(
                 "MP4 output needs imageio-ffmpeg: pip install 'uavtrack[anim]'", name="imageio_ffmpeg"
             ) from None
-    s = result.scenario
-    step = max(1, round(speedup / (fps * (result.t[1] - result.t[0])))) if len(result.t) > 1 else 1
-    frames = list(range(0, len(result.t), step))
+    return suffix
 
+
+def _camera_figure(
+    plt: Any, result: SimulationResult, speedup: float
+) -> tuple[Any, Callable[[int], tuple[Any, ...]]]:
+    """The figure of :func:`animate_camera` (real and virtual image panels), and a function
+    that sets its moving artists to sample k and returns them."""
+    s = result.scenario
     fig, (ax_real, ax_virt) = plt.subplots(1, 2, figsize=(9, 3.8))
     for ax, title, (lo_u, lo_n), (u_label, n_label) in (
         (ax_real, "real image", (0.0, 0.0), (REAL_U_LABEL, REAL_N_LABEL)),
@@ -331,7 +346,14 @@ def animate_camera(
         )
         return real_pts, virt_pts, centroid, circle, stamp
 
-    # Blitting: the static axes are rendered once; each frame redraws only the moving artists.
+    return fig, draw
+
+
+def _blit_frames(
+    fig: Any, draw: Callable[[int], tuple[Any, ...]], frames: Iterable[int], dpi: int
+) -> list[np.ndarray]:
+    """RGB images (H, W, 3) of ``fig`` at samples ``frames``. Blitting: the static axes are
+    rendered once; each frame redraws only the moving artists."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     canvas = FigureCanvasAgg(fig)
@@ -344,7 +366,11 @@ def animate_camera(
         for artist in draw(k):
             fig.draw_artist(artist)
         images.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
-    plt.close(fig)
+    return images
+
+
+def _write_animation(images: list[np.ndarray], path: str, suffix: str, fps: float) -> None:
+    """Write ``images`` at ``fps`` as a GIF (Pillow) or an MP4 (imageio-ffmpeg), atomically."""
     with atomic_path(path) as tmp:
         if suffix == ".gif":
             from PIL import Image
@@ -354,6 +380,8 @@ def animate_camera(
                 tmp, format="GIF", save_all=True, append_images=pil[1:], duration=round(1000 / fps), loop=0
             )
         else:
+            import imageio_ffmpeg
+
             height, width = images[0].shape[:2]
             writer = imageio_ffmpeg.write_frames(
                 str(tmp), (width, height), fps=fps, macro_block_size=1, pix_fmt_out="yuv420p", quality=7
@@ -362,7 +390,6 @@ def animate_camera(
             for im in images:
                 writer.send(np.ascontiguousarray(im).tobytes())
             writer.close()
-    return path
 
 
 def scenario_figures(result: SimulationResult, baseline: SimulationResult | None = None) -> dict[str, Any]:
