@@ -65,71 +65,97 @@ void ImuBuffer::clear() noexcept {
   has_paired_ = false;
 }
 
+namespace {
+
+/// kOk when a frame's times are usable, else why not; sets latency_s (s) when the arrival
+/// time is known (arrival_s not NaN).
+TimingStatus check_frame_times(double exposure_s, double arrival_s, double max_latency_s,
+                               double& latency_s) noexcept {
+  const bool has_arrival = !std::isnan(arrival_s);
+  if (!std::isfinite(exposure_s) || (has_arrival && !std::isfinite(arrival_s))) {
+    return TimingStatus::kInvalidArgument;
+  }
+  if (has_arrival) {
+    latency_s = arrival_s - exposure_s;
+    if (latency_s < 0) return TimingStatus::kInvalidArgument;
+    if (latency_s > max_latency_s) return TimingStatus::kTooOld;
+  }
+  return TimingStatus::kOk;
+}
+
+/// Pairs the frame with sample s (offset s.t_s - exposure_s).
+void use_sample(FramePairing& out, const ImuSample& s, double exposure_s, TimingStatus status) noexcept {
+  out.sample = s;
+  out.offset_s = s.t_s - exposure_s;
+  out.status = status;
+}
+
+/// oldest.t <= exposure <= newest.t: interpolates between the samples around the exposure, or
+/// takes the nearest within max_offset_s across a gap.
+void pair_between_samples(const ImuBuffer& buffer, double exposure_s, FramePairing& out) noexcept {
+  const TimingParams& params = buffer.params();
+  // the last sample at or before the exposure (newest first: frames are usually recent)
+  const int newest = buffer.size() - 1;
+  int i = newest;
+  while (i > 0 && buffer.at(i).t_s > exposure_s) --i;
+  const ImuSample& a = buffer.at(i);
+  if (a.t_s == exposure_s || i == newest) {
+    use_sample(out, a, exposure_s, TimingStatus::kInterpolated);
+    out.sample.t_s = exposure_s;
+    out.offset_s = 0;
+    return;
+  }
+  const ImuSample& b = buffer.at(i + 1);
+  if (b.t_s - a.t_s <= params.max_gap_s) {
+    use_sample(out, interpolate_imu(a, b, exposure_s), exposure_s, TimingStatus::kInterpolated);
+    out.offset_s = 0;
+    return;
+  }
+  const ImuSample& nearest = (exposure_s - a.t_s <= b.t_s - exposure_s) ? a : b;
+  if (std::abs(nearest.t_s - exposure_s) <= params.max_offset_s) {
+    use_sample(out, nearest, exposure_s, TimingStatus::kNearest);
+    return;
+  }
+  out.status = TimingStatus::kGap;
+}
+
+/// Pairs an exposure with the samples of a non-empty buffer: the nearest end within
+/// max_offset_s when outside their span, else between them.
+void pair_with_samples(const ImuBuffer& buffer, double exposure_s, FramePairing& out) noexcept {
+  const double max_offset_s = buffer.params().max_offset_s;
+  const ImuSample& oldest = buffer.at(0);
+  const ImuSample& newest = buffer.at(buffer.size() - 1);
+  if (exposure_s > newest.t_s) {
+    if (exposure_s - newest.t_s <= max_offset_s) {
+      use_sample(out, newest, exposure_s, TimingStatus::kNearest);
+    } else {
+      out.status = TimingStatus::kTooNew;
+    }
+  } else if (exposure_s < oldest.t_s) {
+    if (oldest.t_s - exposure_s <= max_offset_s) {
+      use_sample(out, oldest, exposure_s, TimingStatus::kNearest);
+    } else {
+      out.status = TimingStatus::kTooOld;
+    }
+  } else {
+    pair_between_samples(buffer, exposure_s, out);
+  }
+}
+
+}  // namespace
+
 FramePairing ImuBuffer::peek(double exposure_s, double arrival_s) const noexcept {
   FramePairing out;
   out.latency_s = std::numeric_limits<double>::quiet_NaN();
-  const bool has_arrival = !std::isnan(arrival_s);
-  if (!std::isfinite(exposure_s) || (has_arrival && !std::isfinite(arrival_s))) {
-    out.status = TimingStatus::kInvalidArgument;
-    return out;
-  }
-  if (has_arrival) {
-    out.latency_s = arrival_s - exposure_s;
-    if (out.latency_s < 0) {
-      out.status = TimingStatus::kInvalidArgument;
-      return out;
-    }
-    if (out.latency_s > params_.max_latency_s) {
-      out.status = TimingStatus::kTooOld;
-      return out;
-    }
-  }
+  out.status = check_frame_times(exposure_s, arrival_s, params_.max_latency_s, out.latency_s);
+  if (out.status != TimingStatus::kOk) return out;
   if (has_paired_ && !(exposure_s > last_exposure_s_)) {
     out.status = TimingStatus::kOutOfOrder;
-    return out;
-  }
-  if (size_ == 0) {
+  } else if (size_ == 0) {
     out.status = TimingStatus::kNoSamples;
-    return out;
+  } else {
+    pair_with_samples(*this, exposure_s, out);
   }
-  const ImuSample& oldest = at(0);
-  const ImuSample& newest = at(size_ - 1);
-  auto use = [&](const ImuSample& s, TimingStatus status) {
-    out.sample = s;
-    out.offset_s = s.t_s - exposure_s;
-    out.status = status;
-    return out;
-  };
-  if (exposure_s > newest.t_s) {
-    if (exposure_s - newest.t_s <= params_.max_offset_s) return use(newest, TimingStatus::kNearest);
-    out.status = TimingStatus::kTooNew;
-    return out;
-  }
-  if (exposure_s < oldest.t_s) {
-    if (oldest.t_s - exposure_s <= params_.max_offset_s) return use(oldest, TimingStatus::kNearest);
-    out.status = TimingStatus::kTooOld;
-    return out;
-  }
-  // oldest.t <= exposure <= newest.t: the last sample at or before the exposure (newest first:
-  // frames are usually recent).
-  int i = size_ - 1;
-  while (i > 0 && at(i).t_s > exposure_s) --i;
-  const ImuSample& a = at(i);
-  if (a.t_s == exposure_s || i == size_ - 1) {
-    FramePairing p = use(a, TimingStatus::kInterpolated);
-    p.sample.t_s = exposure_s;
-    p.offset_s = 0;
-    return p;
-  }
-  const ImuSample& b = at(i + 1);
-  if (b.t_s - a.t_s <= params_.max_gap_s) {
-    out = use(interpolate_imu(a, b, exposure_s), TimingStatus::kInterpolated);
-    out.offset_s = 0;
-    return out;
-  }
-  const ImuSample& nearest = (exposure_s - a.t_s <= b.t_s - exposure_s) ? a : b;
-  if (std::abs(nearest.t_s - exposure_s) <= params_.max_offset_s) return use(nearest, TimingStatus::kNearest);
-  out.status = TimingStatus::kGap;
   return out;
 }
 
