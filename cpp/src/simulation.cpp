@@ -65,7 +65,12 @@ Check SimulationParams::validate() const noexcept {
   for (const Check& g : groups) {
     if (!g.ok()) return g;
   }
-  return Check{};
+  // The true desired height must be a height (a denormal r_opt_px or sigma overflows it).
+  const Scalar z_d = true_desired_height(controller, target);
+  detail::Checker h;
+  h.require(std::isfinite(z_d), "r_opt_px", "such that the desired height f R_max / (sigma r_opt) is finite",
+            static_cast<double>(z_d));
+  return detail::in_scope(h.result, "metrology");
 }
 
 Scalar true_desired_height(const ControllerParams& controller, const TargetParams& target) noexcept {

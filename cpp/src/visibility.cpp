@@ -55,30 +55,18 @@ Scalar view_height_reference(const Camera& camera, const ViewParams& view, const
 
 namespace {
 
-// The commanded tilt axis in V for the force F, and the one half-way from the current tilt.
-struct TiltPath {
-  Vec3 end, mid;
-};
-
-TiltPath tilt_path(const PositionLoopParams& position, const ViewGeometry& g, const Vec3& F) noexcept {
+// Whether the command keeps the image within `allowed_px` of the margin box, at the commanded
+// tilt (the body z axis u / |u| in V, current yaw) and half-way to it from the current tilt.
+bool path_in_view(const PositionLoopParams& position, const Camera& camera, const ViewParams& view,
+                  const ViewGeometry& g, const Vec3& F, Scalar allowed_px) noexcept {
   bool limited = false;
   Scalar u1 = 0;
   const Vec3 u = limited_thrust_vector(position, F, u1, limited);
-  // R_psi^T u / |u| with the current yaw.
   const Vec3 b(g.cos_yaw * u.x() + g.sin_yaw * u.y(), -g.sin_yaw * u.x() + g.cos_yaw * u.y(), u.z());
-  TiltPath p;
-  p.end = b / b.norm();
-  p.mid = (p.end + g.tilt_axis).normalized();
-  return p;
-}
-
-// Whether the command keeps the image within `allowed_px` of the margin box, at the commanded
-// tilt and half-way to it.
-bool path_in_view(const PositionLoopParams& position, const Camera& camera, const ViewParams& view,
-                  const ViewGeometry& g, const Vec3& F, Scalar allowed_px) noexcept {
-  const TiltPath p = tilt_path(position, g, F);
-  return view_violation_px(camera, *g.virtual_px, p.end, view.margin_px) <= allowed_px &&
-         view_violation_px(camera, *g.virtual_px, p.mid, view.margin_px) <= allowed_px;
+  const Vec3 end = b / b.norm();
+  if (view_violation_px(camera, *g.virtual_px, end, view.margin_px) > allowed_px) return false;
+  const Vec3 mid = (end + g.tilt_axis).normalized();
+  return view_violation_px(camera, *g.virtual_px, mid, view.margin_px) <= allowed_px;
 }
 
 }  // namespace
@@ -99,10 +87,13 @@ Status view_aware_position_loop(const PositionLoopParams& position, const Camera
   Vec3 s;
   const Vec3 F = position_force(position, dxi, delta_v_I, s);
   // A command may not push the image further out than it is at the current tilt (when the
-  // target is already beyond the margin, commands that bring it back stay allowed).
-  const Scalar allowed = std::max(Scalar(0), view_violation_px(camera, *g.virtual_px, g.tilt_axis, view.margin_px));
+  // target is already beyond the margin, commands that bring it back stay allowed). The usual
+  // case, the command keeps the image inside, is checked first and costs two predictions.
   Scalar lambda = 1;
-  if (!path_in_view(position, camera, view, g, F, allowed)) {
+  Scalar allowed = 0;
+  if (!path_in_view(position, camera, view, g, F, 0) &&
+      !((allowed = std::max(Scalar(0), view_violation_px(camera, *g.virtual_px, g.tilt_axis, view.margin_px))) > 0 &&
+        path_in_view(position, camera, view, g, F, allowed))) {
     auto scaled = [&F](Scalar l) { return Vec3(l * F.x(), l * F.y(), F.z()); };
     if (!path_in_view(position, camera, view, g, scaled(0), allowed)) {
       lambda = 0;
