@@ -59,10 +59,11 @@ Vec3 limited_thrust_vector(const PositionLoopParams& params, const Vec3& force_I
 }
 
 Status command_from_force(const PositionLoopParams& params, const Vec3& F, const Vec3& s,
-                          PositionCommand& out) noexcept {
+                          PositionCommand& out, Vec3* thrust_vector) noexcept {
   bool limited = false;
   Scalar u1 = 0;
   const Vec3 u = limited_thrust_vector(params, F, u1, limited);
+  if (thrust_vector != nullptr) *thrust_vector = u;
   const Scalar psi = params.yaw_setpoint_rad;
   const Scalar c = std::cos(psi), sn = std::sin(psi);
   const Scalar sin_phi = std::clamp((u.x() * sn - u.y() * c) / u1, Scalar(-1), Scalar(1));

@@ -35,14 +35,32 @@ Scalar view_violation_px(const Camera& camera, const Points2& v_px, const Vec3& 
     const Scalar c2 = st * sp * qx + cp * qy + ct * sp * qz;
     const Scalar c3 = st * cp * qx - sp * qy + ct * cp * qz;
     if (!(c3 > 0)) return kBehind;
-    const Scalar u = f * c1 / c3 + camera.u0_px, n = f * c2 / c3 + camera.n0_px;
+    const Scalar scale = f / c3;
+    const Scalar u = scale * c1 + camera.u0_px, n = scale * c2 + camera.n0_px;
     worst = std::max({worst, u_lo - u, u - u_hi, n_lo - n, n - n_hi});
   }
   return worst;
 }
 
 bool features_in_view(const Camera& camera, const Points2& v_px, const Vec3& b, Scalar margin) noexcept {
-  return !(view_violation_px(camera, v_px, b, margin) > 0);
+  // The same prediction as view_violation_px, tested without a division per feature:
+  // u_lo <= u0 + f c1 / c3 <= u_hi  <=>  (u_lo - u0) c3 <= f c1 <= (u_hi - u0) c3 for c3 > 0.
+  const Scalar sp = -b.y();
+  const Scalar cp2 = Scalar(1) - sp * sp;
+  if (!(cp2 > 0)) return false;
+  const Scalar cp = std::sqrt(cp2);
+  const Scalar st = b.x() / cp, ct = b.z() / cp;
+  const Scalar f = camera.focal_px;
+  const Scalar du_lo = margin - camera.u0_px, du_hi = camera.width_px - margin - camera.u0_px;
+  const Scalar dn_lo = margin - camera.n0_px, dn_hi = camera.height_px - margin - camera.n0_px;
+  for (Eigen::Index k = 0; k < v_px.rows(); ++k) {
+    const Scalar qx = v_px(k, 0), qy = v_px(k, 1), qz = f;
+    const Scalar c1 = f * (ct * qx - st * qz);
+    const Scalar c2 = f * (st * sp * qx + cp * qy + ct * sp * qz);
+    const Scalar c3 = st * cp * qx - sp * qy + ct * cp * qz;
+    if (!(c3 > 0) || !(c1 >= du_lo * c3 && c1 <= du_hi * c3 && c2 >= dn_lo * c3 && c2 <= dn_hi * c3)) return false;
+  }
+  return true;
 }
 
 Scalar view_height_reference(const Camera& camera, const ViewParams& view, const ViewGeometry& g,
@@ -55,18 +73,28 @@ Scalar view_height_reference(const Camera& camera, const ViewParams& view, const
 
 namespace {
 
-// Whether the command keeps the image within `allowed_px` of the margin box, at the commanded
-// tilt (the body z axis u / |u| in V, current yaw) and half-way to it from the current tilt.
+// Whether the thrust vector u (after the limits) keeps the image within `allowed_px` of the
+// margin box, at its tilt (body z axis u / |u| in V, current yaw) and half-way to it from the
+// current tilt.
+bool tilt_in_view(const Camera& camera, const ViewParams& view, const ViewGeometry& g, const Vec3& u,
+                  Scalar allowed_px) noexcept {
+  const Vec3 b(g.cos_yaw * u.x() + g.sin_yaw * u.y(), -g.sin_yaw * u.x() + g.cos_yaw * u.y(), u.z());
+  const Vec3 end = b / b.norm();
+  const Vec3 mid = (end + g.tilt_axis).normalized();
+  if (allowed_px == 0) {  // the usual case: inside the box, no violation to measure
+    return features_in_view(camera, *g.virtual_px, end, view.margin_px) &&
+           features_in_view(camera, *g.virtual_px, mid, view.margin_px);
+  }
+  return view_violation_px(camera, *g.virtual_px, end, view.margin_px) <= allowed_px &&
+         view_violation_px(camera, *g.virtual_px, mid, view.margin_px) <= allowed_px;
+}
+
+// The same for a force F (the limits applied first).
 bool path_in_view(const PositionLoopParams& position, const Camera& camera, const ViewParams& view,
                   const ViewGeometry& g, const Vec3& F, Scalar allowed_px) noexcept {
   bool limited = false;
   Scalar u1 = 0;
-  const Vec3 u = limited_thrust_vector(position, F, u1, limited);
-  const Vec3 b(g.cos_yaw * u.x() + g.sin_yaw * u.y(), -g.sin_yaw * u.x() + g.cos_yaw * u.y(), u.z());
-  const Vec3 end = b / b.norm();
-  if (view_violation_px(camera, *g.virtual_px, end, view.margin_px) > allowed_px) return false;
-  const Vec3 mid = (end + g.tilt_axis).normalized();
-  return view_violation_px(camera, *g.virtual_px, mid, view.margin_px) <= allowed_px;
+  return tilt_in_view(camera, view, g, limited_thrust_vector(position, F, u1, limited), allowed_px);
 }
 
 }  // namespace
@@ -83,32 +111,38 @@ Status view_aware_position_loop(const PositionLoopParams& position, const Camera
   if (xy > max_xy) dxi.head<2>() *= max_xy / xy;
   // 2. Height reference: dxi_z = z_ref - h instead of z_d - h.
   dxi.z() += view_height_reference(camera, view, g, desired_height_m) - desired_height_m;
-  // 3. Scale the horizontal force until the predicted image stays inside.
+  // 3. Scale the horizontal force until the predicted image stays inside. The usual case, the
+  // unscaled command keeps the image inside, costs two predictions and no second extraction.
   Vec3 s;
   const Vec3 F = position_force(position, dxi, delta_v_I, s);
-  // A command may not push the image further out than it is at the current tilt (when the
-  // target is already beyond the margin, commands that bring it back stay allowed). The usual
-  // case, the command keeps the image inside, is checked first and costs two predictions.
-  Scalar lambda = 1;
-  Scalar allowed = 0;
-  if (!path_in_view(position, camera, view, g, F, 0) &&
-      !((allowed = std::max(Scalar(0), view_violation_px(camera, *g.virtual_px, g.tilt_axis, view.margin_px))) > 0 &&
-        path_in_view(position, camera, view, g, F, allowed))) {
-    auto scaled = [&F](Scalar l) { return Vec3(l * F.x(), l * F.y(), F.z()); };
-    if (!path_in_view(position, camera, view, g, scaled(0), allowed)) {
-      lambda = 0;
-    } else {
-      Scalar lo = 0, hi = 1;  // lo feasible, hi not
-      for (int i = 0; i < view.bisection_steps; ++i) {
-        const Scalar mid = Scalar(0.5) * (lo + hi);
-        (path_in_view(position, camera, view, g, scaled(mid), allowed) ? lo : hi) = mid;
-      }
-      lambda = lo;
-    }
+  PositionCommand full = out;
+  Vec3 u = Vec3::Zero();
+  const Status status = command_from_force(position, F, s, full, &u);
+  if (status != Status::kOk) return status;
+  if (tilt_in_view(camera, view, g, u, 0)) {
+    out = full;
+    return Status::kOk;  // view_scale = 1
   }
-  const Status status = command_from_force(position, Vec3(lambda * F.x(), lambda * F.y(), F.z()), s, out);
-  if (status == Status::kOk) out.view_scale = lambda;
-  return status;
+  // A command may not push the image further out than it is at the current tilt (when the
+  // target is already beyond the margin, commands that bring it back stay allowed).
+  const Scalar allowed = std::max(Scalar(0), view_violation_px(camera, *g.virtual_px, g.tilt_axis, view.margin_px));
+  if (allowed > 0 && tilt_in_view(camera, view, g, u, allowed)) {
+    out = full;
+    return Status::kOk;
+  }
+  auto scaled = [&F](Scalar l) { return Vec3(l * F.x(), l * F.y(), F.z()); };
+  Scalar lambda = 0;
+  if (path_in_view(position, camera, view, g, scaled(0), allowed)) {
+    Scalar lo = 0, hi = 1;  // lo feasible, hi not
+    for (int i = 0; i < view.bisection_steps; ++i) {
+      const Scalar mid = Scalar(0.5) * (lo + hi);
+      (path_in_view(position, camera, view, g, scaled(mid), allowed) ? lo : hi) = mid;
+    }
+    lambda = lo;
+  }
+  const Status scaled_status = command_from_force(position, scaled(lambda), s, out);
+  if (scaled_status == Status::kOk) out.view_scale = lambda;
+  return scaled_status;
 }
 
 }  // namespace uavtrack

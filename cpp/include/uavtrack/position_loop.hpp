@@ -59,9 +59,9 @@ Vec3 limited_thrust_vector(const PositionLoopParams& params, const Vec3& force_I
                            bool& limited) noexcept;
 
 /// The limits and the extraction (43) for a force F (N, NED) with its s; kNonFinite on overflow
-/// (out untouched).
+/// (out untouched). `thrust_vector`, when given, receives u = -F after the limits (N).
 Status command_from_force(const PositionLoopParams& params, const Vec3& force_I_N, const Vec3& s,
-                          PositionCommand& out) noexcept;
+                          PositionCommand& out, Vec3* thrust_vector = nullptr) noexcept;
 
 /// One evaluation of the position loop (20)-(23), (43) for the error state delta_xi_I (m) and
 /// delta_v_I (m/s), both NED, UAV minus desired. Parameters are assumed valid
