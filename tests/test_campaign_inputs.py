@@ -264,3 +264,10 @@ def test_ctrl_c_is_one_line_saying_what_is_kept_and_how_to_resume(tmp_path, caps
     assert _cli([str(config), "--out", str(out), "--resume", "--no-progress"]) == 0
     assert capsys.readouterr().err == ""
     assert Path(out / "results.parquet").is_file()
+
+
+def test_a_steady_state_window_after_the_runs_is_refused():
+    from uavtrack.campaign import Campaign, CampaignError
+
+    with pytest.raises(CampaignError, match=r"window_start_s = 100 s is not before the end of the runs"):
+        Campaign(runs=2, scenario={"duration_s": 20.0}, params={"mass_kg": 2.2}, window_start_s=100.0)

@@ -275,3 +275,9 @@ def test_controller_steps_return_typed_results_like_measure():
     assert isinstance(tau, ut.AttitudeStep) and tau.torque.shape == (3,)
     with pytest.raises(KeyError):
         cmd["speed"]
+
+
+def test_a_steady_state_window_after_the_end_is_refused_not_all_nan():
+    r = ut.simulate(presets.hover(duration_s=2))
+    with pytest.raises(ValueError, match=r"before the steady-state window starts \(start_s = 100 s\)"):
+        ut.steady_state(r, start_s=100)

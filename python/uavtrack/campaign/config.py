@@ -197,6 +197,15 @@ class Campaign:
             base = presets.get(self.preset, **self.scenario, record_rate_hz=self.record_rate_hz)
         except (ValueError, TypeError) as exc:
             raise CampaignError(f"scenario: {exc}") from None
+        if (
+            self.window_start_s is not None
+            and self.window_start_s >= base.duration_s
+            and "duration_s" not in self.params
+        ):
+            raise CampaignError(
+                f"window_start_s = {self.window_start_s:g} s is not before the end of the runs "
+                f"(duration_s = {base.duration_s:g} s): every steady-state statistic would be NaN"
+            )
         raw = _checked_fields(self.params, "params")
         params = {}
         for name in FIELD_KINDS:  # Scenario field order: the order of the draws
