@@ -74,6 +74,9 @@ def test_simulator_refuses_calls_out_of_order():
         sim.submit(np.zeros((3, 2)), np.zeros((3, 2)), np.zeros(3), np.zeros(3), 2.0)
     with pytest.raises(ValueError, match="not finished"):
         sim.result()
+    with pytest.raises(ValueError, match=r"advance\(\): the frame at t = 0 s is still awaited"):
+        sim.advance()  # a loop that never submits fails at once instead of spinning
+    sim.skip_frame()
     while sim.advance():
         sim.skip_frame()
     r = sim.result()

@@ -97,6 +97,10 @@ class PySimulator {
 
   bool advance() {
     require_running("advance");
+    if (sim_->awaiting_frame()) {  // calling advance() again would return at once: a loop that never submits would spin
+      throw py::value_error("advance(): the frame at t = " + format_value(time()) +
+                            " s is still awaited; hand it in with submit(), submit_sensor_frame() or skip_frame()");
+    }
     sim_->advance();
     return sim_->awaiting_frame();
   }
