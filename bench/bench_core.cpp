@@ -41,8 +41,8 @@ struct Frame {
   }
 };
 
-void controller_update(benchmark::State& state) {
-  Frame f;
+// One outer-loop frame and one attitude step, the flight-software controller update.
+void run_controller(benchmark::State& state, Frame& f) {
   OuterLoopResult out;
   TorqueCommand torque;
   for (auto _ : state) {
@@ -53,19 +53,17 @@ void controller_update(benchmark::State& state) {
   }
 }
 
+void controller_update(benchmark::State& state) {
+  Frame f;
+  run_controller(state, f);
+}
+
 // The same frame with the visibility-aware outer loop on (docs/model.md §10): the target is in
 // view, so the loop checks the prediction once and keeps the paper's command.
 void controller_update_keep_in_view(benchmark::State& state) {
   Frame f;
   f.params.view.keep_in_view = true;
-  OuterLoopResult out;
-  TorqueCommand torque;
-  for (auto _ : state) {
-    benchmark::DoNotOptimize(f.input);
-    outer_loop_step(f.params, f.input, out);
-    attitude_step(f.params, f.input.rpy, f.input.omega_B, out.command, torque);
-    benchmark::DoNotOptimize(torque);
-  }
+  run_controller(state, f);
 }
 
 void outer_loop(benchmark::State& state) {

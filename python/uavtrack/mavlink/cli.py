@@ -129,7 +129,22 @@ def _check_output(path: str) -> str | None:
     return None
 
 
-class _JsonLineFrames:
+class _QueuedFrames:
+    """A frame source fed by a reader thread through ``self._queue`` (None: the end)."""
+
+    _queue: queue.Queue[Any]
+
+    def poll(self, timeout: float) -> Any:
+        try:
+            frame = self._queue.get(timeout=timeout)
+        except queue.Empty:
+            return None
+        if frame is None:
+            raise StopIteration
+        return frame
+
+
+class _JsonLineFrames(_QueuedFrames):
     """Frames read as JSON lines from a file or stdin, on a thread (poll never blocks long)."""
 
     def __init__(self, stream: Any, frame_type: Any) -> None:
@@ -162,17 +177,8 @@ class _JsonLineFrames:
         finally:
             self._queue.put(None)
 
-    def poll(self, timeout: float) -> Any:
-        try:
-            frame = self._queue.get(timeout=timeout)
-        except queue.Empty:
-            return None
-        if frame is None:
-            raise StopIteration
-        return frame
 
-
-class _VideoFrames:
+class _VideoFrames(_QueuedFrames):
     """Frames grabbed from cv2.VideoCapture on a thread, stamped with time.monotonic()."""
 
     def __init__(self, source: str, image_frame: Any) -> None:
@@ -200,15 +206,6 @@ class _VideoFrames:
                 self._queue.put(self._image_frame(t, image, t))
         finally:
             self._queue.put(None)
-
-    def poll(self, timeout: float) -> Any:
-        try:
-            frame = self._queue.get(timeout=timeout)
-        except queue.Empty:
-            return None
-        if frame is None:
-            raise StopIteration
-        return frame
 
 
 def run_companion_cli(args: argparse.Namespace) -> int:
