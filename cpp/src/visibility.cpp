@@ -15,14 +15,26 @@ Check ViewParams::validate() const noexcept {
   return c.result;
 }
 
+namespace {
+
+// sin and cos of roll (sp, cp) and pitch (st, ct) of the tilt R_tp = Ry(theta) Rx(phi) whose
+// third column is the unit vector b (see the header); false when cos(roll) vanishes.
+bool tilt_from_axis(const Vec3& b, Scalar& sp, Scalar& cp, Scalar& st, Scalar& ct) noexcept {
+  sp = -b.y();
+  const Scalar cp2 = Scalar(1) - sp * sp;
+  if (!(cp2 > 0)) return false;
+  cp = std::sqrt(cp2);
+  st = b.x() / cp;
+  ct = b.z() / cp;
+  return true;
+}
+
+}  // namespace
+
 Scalar view_violation_px(const Camera& camera, const Points2& v_px, const Vec3& b, Scalar margin) noexcept {
   constexpr Scalar kBehind = Scalar(1e9);  // a feature behind the camera: as bad as it gets
-  // R_tp = Ry(theta) Rx(phi) from its third column b (see the header).
-  const Scalar sp = -b.y();
-  const Scalar cp2 = Scalar(1) - sp * sp;
-  if (!(cp2 > 0)) return kBehind;
-  const Scalar cp = std::sqrt(cp2);
-  const Scalar st = b.x() / cp, ct = b.z() / cp;
+  Scalar sp, cp, st, ct;
+  if (!tilt_from_axis(b, sp, cp, st, ct)) return kBehind;
   const Scalar f = camera.focal_px;
   const Scalar u_lo = margin, u_hi = camera.width_px - margin;
   const Scalar n_lo = margin, n_hi = camera.height_px - margin;
@@ -45,11 +57,8 @@ Scalar view_violation_px(const Camera& camera, const Points2& v_px, const Vec3& 
 bool features_in_view(const Camera& camera, const Points2& v_px, const Vec3& b, Scalar margin) noexcept {
   // The same prediction as view_violation_px, tested without a division per feature:
   // u_lo <= u0 + f c1 / c3 <= u_hi  <=>  (u_lo - u0) c3 <= f c1 <= (u_hi - u0) c3 for c3 > 0.
-  const Scalar sp = -b.y();
-  const Scalar cp2 = Scalar(1) - sp * sp;
-  if (!(cp2 > 0)) return false;
-  const Scalar cp = std::sqrt(cp2);
-  const Scalar st = b.x() / cp, ct = b.z() / cp;
+  Scalar sp, cp, st, ct;
+  if (!tilt_from_axis(b, sp, cp, st, ct)) return false;
   const Scalar f = camera.focal_px;
   const Scalar du_lo = margin - camera.u0_px, du_hi = camera.width_px - margin - camera.u0_px;
   const Scalar dn_lo = margin - camera.n0_px, dn_hi = camera.height_px - margin - camera.n0_px;
